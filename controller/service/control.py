@@ -124,10 +124,25 @@ class GoalSample:
 
 
 @dataclass(frozen=True)
+class ClockJumpEvent:
+    """A confirmed jump of an arm stream's clock (:mod:`.freshness`): the key, by how much (s, +:
+    forward), its ``arrival`` (s, monotonic) and ``seq`` (counts jumps of all arm streams from 1)."""
+
+    key: str
+    offset_s: float
+    arrival: float
+    seq: int
+
+
+@dataclass(frozen=True)
 class Inputs:
     """The newest sample of every input (None: none yet).
 
-    ``perception_ok`` is False from a malformed ``scene/obstacles`` message until the next valid one.
+    ``perception_ok`` is False from a malformed ``scene/obstacles`` message until the next valid
+    one, and while that stream is in doubt; ``perception_problem`` says why. ``arm_doubt`` (not
+    empty) says why ``operating_state`` cannot be trusted now (a suspected clock jump): the arm is
+    not commanded then. ``clock_jump`` is the newest confirmed clock jump of an arm stream: a new
+    one stops a motion in progress (see :mod:`.inbox`).
     """
 
     pose: PoseSample | None = None
@@ -135,6 +150,9 @@ class Inputs:
     obstacles: DetectionsSample | None = None
     goal: GoalSample | None = None
     perception_ok: bool = True
+    arm_doubt: str = ""
+    perception_problem: str = ""
+    clock_jump: ClockJumpEvent | None = None
 
 
 @dataclass(frozen=True)
@@ -218,22 +236,14 @@ class Controller:
     """
 
     def __init__(self, model, catalogue, settings: ServiceSettings, planner=None):
-        s = model.settings
         self.planner = planner if planner is not None else InlinePlanner(model.skill)
         self.pending: PendingGoal | None = None
-        self.model = model
         self.settings = settings
-        self.dim = model.dim
-        self.dt = s.dt
-        self.horizon = settings.horizon or s.horizon
-        self.solver = ILQRSolver(self.horizon, s.dt, settings.max_iter or s.max_iter, s.tol)
-        self.weights = s.weights(model.q)
-        self.limits = s.limits
         self.period = settings.period
         self.max_gap = MAX_GAP_PERIODS * settings.period
-        self.frame = TaskFrame(model.dim, np.array(settings.plane_origin, float))
-        self.catalogue = catalogue
-        self.tracker = ObstacleTracker(catalogue, model.dim, self.horizon)
+        self._set_model(model, catalogue)
+        self.model_info: dict | None = None  # what the node says about the loaded model (digest, ...)
+        self._offered: tuple | None = None  # (model, catalogue, info) to install at the next goal
         self.state = IDLE
         self.reason = ""
         self.motion: Motion | None = None
@@ -249,13 +259,54 @@ class Controller:
         self.last_iterations = 0
         self.last_min_clearance = float("inf")
         self.predicted_contact: dict | None = None  # the plan's first contact beyond the collision window
+        self.last_clock_jump: dict | None = None
         self.counts = {"goals": 0, "rejected": 0, "stops": 0, "pauses": 0, "faults": 0, "clamped": 0,
-                       "arrivals": 0, "obstacle_updates": 0, "restarts": 0}
+                       "arrivals": 0, "obstacle_updates": 0, "restarts": 0, "clock_jumps": 0, "model_reloads": 0}
         self.changes = 0  # bumped whenever state, reason or goal change (the node publishes then)
         self._goal_seq = -1
         self._obstacles_seq = -1
         self._pose_seq = -1
+        self._jump_seq = -1
         self._now = 0.0
+
+    def _set_model(self, model, catalogue) -> None:
+        """Take ``model`` and its class catalogue: everything that depends on them is rebuilt."""
+        s = model.settings
+        settings = self.settings
+        self.model = model
+        self.dim = model.dim
+        self.dt = s.dt
+        self.horizon = settings.horizon or s.horizon
+        self.solver = ILQRSolver(self.horizon, s.dt, settings.max_iter or s.max_iter, s.tol)
+        self.weights = s.weights(model.q)
+        self.limits = s.limits
+        self.frame = TaskFrame(model.dim, np.array(settings.plane_origin, float))
+        self.catalogue = catalogue
+        self.tracker = ObstacleTracker(catalogue, model.dim, self.horizon)
+        self.planner.skill = model.skill
+        self._obstacles_seq = -1  # the next tick gives the new tracker the current obstacles
+        self.last_min_clearance = float("inf")
+        self.predicted_contact = None
+
+    def offer_model(self, model, catalogue, info: dict | None = None) -> None:
+        """A new model (a changed model directory): installed at the next goal that arrives while no
+        motion is in progress (never mid-motion); a later offer replaces an earlier one."""
+        self._offered = (model, catalogue, info)
+        self.changes += 1
+
+    @property
+    def model_pending(self) -> bool:
+        """True while an offered model waits for the next goal."""
+        return self._offered is not None
+
+    def _install_model(self) -> None:
+        model, catalogue, info = self._offered
+        self._offered = None
+        self._set_model(model, catalogue)
+        self.model_info = info
+        self._last_motion = None
+        self.counts["model_reloads"] += 1
+        log.info("new model installed for this goal%s", f": {info}" if info else "")
 
     # ----------------------------------------------------------------------------------- helpers
 
@@ -319,13 +370,15 @@ class Controller:
             self.position = inp.pose.position
             self.pose_age = now - inp.pose.arrival
         self.arm = inp.arm
-        if inp.obstacles is not None and inp.obstacles.seq != self._obstacles_seq:
-            self._obstacles_seq = inp.obstacles.seq
-            dets = inp.obstacles.detections
-            if self.tracker.update(detections_to_obstacles(dets, self.frame), obstacle_keys(dets)) != "unchanged":
-                self.counts["obstacle_updates"] += 1
+        if inp.clock_jump is not None and inp.clock_jump.seq != self._jump_seq:
+            self._on_clock_jump(inp.clock_jump)
+        new_goal = inp.goal is not None and inp.goal.seq != self._goal_seq
+        if new_goal and self._offered is not None and self.motion is None and self.pending is None \
+                and self.stream is None:
+            self._install_model()
+        self._take_obstacles(inp)
         self.arm_problem = self._arm_problem(inp, now)
-        if inp.goal is not None and inp.goal.seq != self._goal_seq:
+        if new_goal:
             self._goal_seq = inp.goal.seq
             self._on_goal(inp, now)
         if self.pending is not None:
@@ -338,6 +391,23 @@ class Controller:
         if self.motion is None:  # waiting for the nominal of a new goal
             return None
         return self._control(inp, now)
+
+    def _take_obstacles(self, inp: Inputs) -> None:
+        if inp.obstacles is not None and inp.obstacles.seq != self._obstacles_seq:
+            self._obstacles_seq = inp.obstacles.seq
+            dets = inp.obstacles.detections
+            if self.tracker.update(detections_to_obstacles(dets, self.frame), obstacle_keys(dets)) != "unchanged":
+                self.counts["obstacle_updates"] += 1
+
+    def _on_clock_jump(self, j: ClockJumpEvent) -> None:
+        """The arm's clock jumped (confirmed): a motion in progress stops; a new goal is needed."""
+        self._jump_seq = j.seq
+        self.counts["clock_jumps"] += 1
+        self.last_clock_jump = {"key": j.key, "offset_s": round(j.offset_s, 6), "seq": j.seq}
+        self.changes += 1
+        if self.motion is not None or self.pending is not None or self.stream is not None:
+            self._stop(f"clock jump: {j.key} stamps jumped by {j.offset_s:+.3f} s (the arm's clock changed); "
+                       "a new goal is needed")
 
     def _install_nominal(self) -> None:
         """Start the motion of the pending goal once its rollout is ready."""
@@ -367,6 +437,8 @@ class Controller:
             return f"arm state stale: no measured_cp for {1000 * age:.0f} ms"
         if inp.arm is None:
             return "no operating_state received yet"
+        if inp.arm_doubt:
+            return inp.arm_doubt
         if inp.arm.state != "ENABLED":
             return f"arm is {inp.arm.state}"
         if not inp.arm.is_homed:
@@ -447,7 +519,7 @@ class Controller:
         m = self.frame.to_task(inp.pose.position)
         self._track_distances(m)
         if not inp.perception_ok:
-            self._pause("scene/obstacles: malformed message; waiting for a valid one")
+            self._pause(inp.perception_problem or "scene/obstacles: malformed message; waiting for a valid one")
             return None
         st = self.stream
         fresh = inp.pose.seq != self._pose_seq
@@ -568,6 +640,9 @@ class Controller:
             "plan_min_clearance_m": None if not np.isfinite(self.last_min_clearance)
             else float(self.last_min_clearance),
             "predicted_contact": self.predicted_contact,
+            "last_clock_jump": self.last_clock_jump,
+            "model_loaded": self.model_info,
+            "model_pending": self.model_pending,
             "counts": dict(self.counts),
         }
         obstacles = []

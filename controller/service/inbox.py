@@ -1,11 +1,22 @@
 """Latest-sample holders that the Zenoh callbacks write and the control loop reads.
 
 Each callback takes its arrival time (receiver's monotonic clock) first, decodes the payload,
-checks it (a zero stamp is invalid data; a frame other than ``<arm>_base`` or none is refused),
-and stores the newest valid sample under a lock; nothing else happens in a callback. A payload
-that fails is dropped and counted per key, never raised (a malformed ``scene/obstacles`` also
-marks perception invalid until the next valid one, see :mod:`.control`). A new ``measured_cp``
-sets :attr:`Inbox.wake`, which the loop waits on.
+checks it (a frame other than ``<arm>_base`` or none is refused), passes its stamp through the
+topic's :class:`~.freshness.StampFilter` (zero stamps, duplicates, out-of-order samples and
+suspected clock jumps are dropped; see :mod:`.freshness`), and stores the newest valid sample
+under a lock; nothing else happens in a callback. A payload that fails is dropped and counted
+per key and per reason, never raised. A new ``measured_cp`` sets :attr:`Inbox.wake`, which the
+loop waits on.
+
+What the controller (:mod:`.control`) is told besides the samples:
+
+* ``perception_ok`` is False from a malformed ``scene/obstacles`` message until the next valid
+  one, and while that stream is in doubt (a suspected clock jump): the motion pauses;
+* ``arm_doubt`` says why ``operating_state`` is in doubt: the arm cannot be commanded then;
+* ``clock_jump`` is the newest confirmed clock jump of an arm stream (``measured_cp``,
+  ``operating_state``): a motion in progress stops on a new one.
+
+A confirmed jump on ``controller/goal`` or ``scene/obstacles`` is only counted and reported.
 """
 
 from __future__ import annotations
@@ -13,19 +24,38 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import Counter
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..wire import codec
 from ..wire.counters import Counters
 from ..wire.errors import DecodeError
-from .control import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
+from .control import ArmSample, ClockJumpEvent, DetectionsSample, GoalSample, Inputs, PoseSample
+from .freshness import ACCEPT_JUMP, DROPPED, DUPLICATE, INVALID, OUT_OF_ORDER, SUSPECT, StampFilter
 
 log = logging.getLogger("wary.service")
 
 MEASURED_CP, OPERATING_STATE, OBSTACLES, GOAL = "measured_cp", "operating_state", "obstacles", "goal"
 TOPICS = (MEASURED_CP, OPERATING_STATE, OBSTACLES, GOAL)
-WARN_PERIOD = 1.0  # s between drop warnings per topic
+ARM_TOPICS = (MEASURED_CP, OPERATING_STATE)
+WARN_PERIOD = 1.0  # s between drop warnings per topic and reason
+
+#: consecutive samples on a new clock that confirm a jump, per topic: a few 2 ms samples of the
+#: arm's pose; two of the sparse ones (operating_state at 1 Hz, obstacles at 10 Hz, goals)
+CONFIRM = {MEASURED_CP: 3, OPERATING_STATE: 2, OBSTACLES: 2, GOAL: 2}
+
+REASONS = {INVALID: "invalid stamp (zero, negative or not finite)", DUPLICATE: "duplicate stamp",
+           OUT_OF_ORDER: "out of order (older than the newest)", SUSPECT: "suspected clock jump"}
+
+
+@dataclass(frozen=True)
+class FreshnessOptions:
+    """The stamp filters' parameters (see :class:`~.freshness.StampFilter`): ``jump`` s, ``late_after`` s."""
+
+    jump: float = 1.0
+    late_after: float = 0.05
 
 
 class Inbox:
@@ -35,39 +65,69 @@ class Inbox:
     ----------
     frame_id: the arm's base frame name (``PSM1_base``); poses in another frame are dropped.
     keys: topic -> Zenoh key, for the log messages.
+    options: the stamp filters' parameters.
     """
 
-    def __init__(self, frame_id: str, keys: dict[str, str] | None = None):
+    def __init__(self, frame_id: str, keys: dict[str, str] | None = None, options: FreshnessOptions | None = None):
+        opt = options or FreshnessOptions()
         self.frame_id = frame_id
         self.keys = keys or {t: t for t in TOPICS}
         self.received = Counters(TOPICS)
         self.dropped = Counters(TOPICS)
+        self.reasons: dict[str, Counter] = {t: Counter() for t in TOPICS}
+        self.filters = {t: StampFilter(opt.jump, CONFIRM[t], late_after=opt.late_after) for t in TOPICS}
         self.wake = threading.Event()
         self._lock = threading.Lock()
         self._pose: PoseSample | None = None
         self._arm: ArmSample | None = None
         self._obstacles: DetectionsSample | None = None
         self._goal: GoalSample | None = None
-        self._perception_ok = True
+        self._malformed_obstacles = False
+        self._clock_jump: ClockJumpEvent | None = None
+        self._jump_seq = 0
         self.pose_seq = 0
         self._obstacles_seq = 0
         self._goal_seq = 0
-        self._warned: dict[str, float] = {}
+        self.held_goal: dict | None = None  # the last goal dropped by its stamp, for the status
+        self._warned: dict[tuple[str, str], float] = {}
 
     # ------------------------------------------------------------------------------ callbacks
 
-    def _drop(self, topic: str, reason: str) -> None:
+    def _drop(self, topic: str, reason: str, detail: str = "") -> None:
         n = self.dropped.bump(topic)
+        with self._lock:
+            self.reasons[topic][reason] += 1
         now = time.monotonic()
-        if now - self._warned.get(topic, -np.inf) >= WARN_PERIOD:
-            self._warned[topic] = now
-            log.warning("dropped malformed %s (%d so far): %s", self.keys.get(topic, topic), n, reason)
+        if now - self._warned.get((topic, reason), -np.inf) >= WARN_PERIOD:
+            self._warned[(topic, reason)] = now
+            log.warning("dropped %s %s (%d so far): %s", reason, self.keys.get(topic, topic), n, detail or reason)
 
     def _frame_ok(self, topic: str, frame_id: str) -> bool:
         if frame_id in ("", self.frame_id):
             return True
-        self._drop(topic, f"frame_id {frame_id!r}, expected {self.frame_id!r}")
+        self._drop(topic, "wrong frame", f"frame_id {frame_id!r}, expected {self.frame_id!r}")
         return False
+
+    def _filtered(self, topic: str, stamp: float, arrival: float, detail: str = "") -> str:
+        """"" when the stamp passes the topic's filter; else the reason it was dropped (counted here)."""
+        with self._lock:
+            f = self.filters[topic]
+            verdict = f.check(stamp, arrival)
+            doubt = f.doubt()
+            if verdict == ACCEPT_JUMP:
+                j = f.last_jump()
+                if topic in ARM_TOPICS:
+                    self._jump_seq += 1
+                    self._clock_jump = ClockJumpEvent(self.keys.get(topic, topic), j.offset_s, arrival,
+                                                      self._jump_seq)
+        if verdict == ACCEPT_JUMP:
+            log.warning("%s: the sender's clock jumped by %+.3f s (%d samples in a row agree); re-baselined",
+                        self.keys.get(topic, topic), j.offset_s, f.confirm)
+        if verdict not in DROPPED:
+            return ""
+        reason = REASONS[verdict]
+        self._drop(topic, reason, f"stamp {stamp:.6f}{detail}" + (f"; {doubt}" if doubt else ""))
+        return reason
 
     def on_measured_cp(self, sample) -> None:
         arrival = time.monotonic()
@@ -75,12 +135,12 @@ class Inbox:
         try:
             msg = codec.decode_pose_stamped(sample.payload.to_bytes())
         except DecodeError as exc:
-            return self._drop(MEASURED_CP, str(exc))
+            return self._drop(MEASURED_CP, "malformed", str(exc))
         except Exception as exc:  # never let a callback raise
-            return self._drop(MEASURED_CP, f"{type(exc).__name__}: {exc}")
-        if msg.stamp == 0.0:
-            return self._drop(MEASURED_CP, "zero stamp (invalid data)")
+            return self._drop(MEASURED_CP, "malformed", f"{type(exc).__name__}: {exc}")
         if not self._frame_ok(MEASURED_CP, msg.frame_id):
+            return None
+        if self._filtered(MEASURED_CP, msg.stamp, arrival):
             return None
         with self._lock:
             self.pose_seq += 1
@@ -94,7 +154,9 @@ class Inbox:
         try:
             msg = codec.decode_operating_state(sample.payload.to_bytes())
         except Exception as exc:
-            return self._drop(OPERATING_STATE, str(exc))
+            return self._drop(OPERATING_STATE, "malformed", str(exc))
+        if self._filtered(OPERATING_STATE, msg.stamp, arrival, f" ({msg.state})"):
+            return None
         with self._lock:
             self._arm = ArmSample(str(msg.state), bool(msg.is_homed), bool(msg.is_busy), arrival)
         return None
@@ -106,16 +168,18 @@ class Inbox:
             msg = codec.decode_detections(sample.payload.to_bytes())
         except Exception as exc:
             with self._lock:
-                self._perception_ok = False
-            return self._drop(OBSTACLES, str(exc))
+                self._malformed_obstacles = True
+            return self._drop(OBSTACLES, "malformed", str(exc))
         if not self._frame_ok(OBSTACLES, msg.frame_id):
             with self._lock:
-                self._perception_ok = False
+                self._malformed_obstacles = True
+            return None
+        if self._filtered(OBSTACLES, msg.stamp, arrival):
             return None
         with self._lock:
             self._obstacles_seq += 1
             self._obstacles = DetectionsSample(msg.detections, arrival, self._obstacles_seq)
-            self._perception_ok = True
+            self._malformed_obstacles = False
         return None
 
     def on_goal(self, sample) -> None:
@@ -124,19 +188,43 @@ class Inbox:
         try:
             msg = codec.decode_pose_stamped(sample.payload.to_bytes())
         except Exception as exc:
-            return self._drop(GOAL, str(exc))
-        if msg.stamp == 0.0:
-            return self._drop(GOAL, "zero stamp (invalid data)")
+            return self._drop(GOAL, "malformed", str(exc))
         if not self._frame_ok(GOAL, msg.frame_id):
+            return None
+        p = [round(float(v), 6) for v in msg.position]
+        why = self._filtered(GOAL, msg.stamp, arrival, f" (goal {p})")
+        if why:
+            with self._lock:
+                self.held_goal = {"position": p, "stamp": msg.stamp, "reason": why,
+                                  "doubt": self.filters[GOAL].doubt()}
             return None
         with self._lock:
             self._goal_seq += 1
             self._goal = GoalSample(msg.position, arrival, self._goal_seq)
+            self.held_goal = None
         return None
 
     # ------------------------------------------------------------------------------ the loop's side
 
     def snapshot(self) -> Inputs:
-        """The newest sample of every input."""
+        """The newest sample of every input, with the streams' doubts and the newest arm clock jump."""
         with self._lock:
-            return Inputs(self._pose, self._arm, self._obstacles, self._goal, self._perception_ok)
+            obstacle_doubt = self.filters[OBSTACLES].doubt()
+            if self._malformed_obstacles:
+                problem = "scene/obstacles: malformed message; waiting for a valid one"
+            elif obstacle_doubt:
+                problem = f"{self.keys[OBSTACLES]} in doubt: {obstacle_doubt}"
+            else:
+                problem = ""
+            arm_doubt = self.filters[OPERATING_STATE].doubt()
+            return Inputs(self._pose, self._arm, self._obstacles, self._goal, not problem,
+                          arm_doubt=f"{self.keys[OPERATING_STATE]} in doubt: {arm_doubt}" if arm_doubt else "",
+                          perception_problem=problem, clock_jump=self._clock_jump)
+
+    def freshness(self) -> dict:
+        """Per topic: the stamp filter's summary (:meth:`~.freshness.StampFilter.summary`) and drops by reason."""
+        with self._lock:
+            out = {t: {**self.filters[t].summary(), "dropped": dict(self.reasons[t])} for t in TOPICS}
+            out[GOAL]["held"] = self.held_goal
+        return out
+

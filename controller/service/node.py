@@ -32,7 +32,8 @@ from pathlib import Path
 from ..wire import codec, keys
 from .control import Controller
 from .figures import LoopFigures
-from .inbox import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, Inbox
+from .inbox import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FreshnessOptions, Inbox
+from .model_watch import ModelWatcher, load_consistently
 from .settings import ServiceSettings
 
 log = logging.getLogger("wary.service")
@@ -40,6 +41,7 @@ log = logging.getLogger("wary.service")
 MIN_SPACING = 0.5  # periods between two ticks, at least
 HOLDOVER_AFTER_FRESH = 1.25  # periods without a new sample before ticking anyway
 HOLDOVER = 1.0  # periods between two undriven ticks
+MODEL_CHECK_PERIOD = 1.0  # s between two looks at the model directory
 
 
 class ServiceNode:
@@ -55,17 +57,16 @@ class ServiceNode:
 
     def __init__(self, model_dir: str | Path, settings: ServiceSettings, *, connect=(), listen=(),
                  config_file=None, session=None):
-        from wary.obstacle_classes.catalogue import load_catalogue
-
-        from ..model_files import read_model
+        from .planner import ThreadPlanner
 
         self.settings = settings
         self.model_dir = str(model_dir)
-        from .planner import ThreadPlanner
-
-        model = read_model(model_dir)
+        loaded = load_consistently(model_dir)
+        model = loaded.model
+        self.watcher = ModelWatcher(model_dir, loaded, MODEL_CHECK_PERIOD)
         self.planner = ThreadPlanner(model.skill)
-        self.controller = Controller(model, load_catalogue(model_dir), settings, planner=self.planner)
+        self.controller = Controller(model, loaded.catalogue, settings, planner=self.planner)
+        self.controller.model_info = loaded.info()
         self.figures = LoopFigures(settings.period)
         self.frame_id = f"{settings.arm}_base"
         self.keys = {
@@ -76,7 +77,7 @@ class ServiceNode:
         }
         self.servo_key = self._key(keys.SERVO_CP)
         self.status_key = keys.key(None, keys.CONTROLLER_STATUS, namespace=settings.namespace)
-        self.inbox = Inbox(self.frame_id, self.keys)
+        self.inbox = Inbox(self.frame_id, self.keys, FreshnessOptions(late_after=settings.stale_after))
         self._stop = threading.Event()
         self._status_seq = 0
         self._owns_session = session is None
@@ -125,8 +126,10 @@ class ServiceNode:
         doc["loop"] = self.figures.summary(now)
         doc["received"] = self.inbox.received.snapshot()
         doc["dropped"] = self.inbox.dropped.snapshot()
+        doc["inputs"] = self.inbox.freshness()
         doc["arm_name"] = self.settings.arm
         doc["model"] = self.model_dir
+        doc["model_watch"] = self.watcher.status()
         self._status_seq += 1
         doc["seq"] = self._status_seq
         doc["stamp"] = time.time()
@@ -152,6 +155,7 @@ class ServiceNode:
         sys.setswitchinterval(2e-4)  # hand the GIL over quickly between the loop and the callbacks
         gc.collect()
         gc.freeze()  # the model, numba and Zenoh objects never need scanning again
+        self.watcher.start()
         t_end = None if duration is None else time.monotonic() + duration
         last_tick = -1e9
         last_driven = True
@@ -174,6 +178,9 @@ class ServiceNode:
                         if inbox.pose_seq == consumed:
                             inbox.wake.wait(holdover - since)
                     continue
+                staged = self.watcher.take_staged()
+                if staged is not None:
+                    ctl.offer_model(staged.model, staged.catalogue, staged.info())
                 inp = inbox.snapshot()
                 driven = inp.pose is not None and inp.pose.seq != consumed
                 if inp.pose is not None:
@@ -207,8 +214,9 @@ class ServiceNode:
                 pass
 
     def close(self) -> None:
-        """Undeclare everything, stop the planner thread, close the session (if this node opened it)."""
+        """Undeclare everything, stop the planner and watcher threads, close the session (if this node opened it)."""
         self.planner.close()
+        self.watcher.close()
         for sub in self._subs:
             try:
                 sub.undeclare()
