@@ -12,7 +12,9 @@ Pure parts first, the network at the edge:
 * :mod:`.control`    :class:`~.control.Controller`: inputs + time -> setpoint, the state machine;
 * :mod:`.planner`    nominal rollouts for new goals, inline or on a worker thread;
 * :mod:`.figures`    loop figures (rate, latency, gaps, deadline misses) in fixed-bin histograms;
-* :mod:`.inbox`      latest-sample holders the Zenoh callbacks write;
+* :mod:`.freshness`  per input stream: duplicates, out-of-order samples, clock jumps (stamps);
+* :mod:`.inbox`      latest-sample holders the Zenoh callbacks write, through the stamp filters;
+* :mod:`.model_watch` the model directory while running: changed (staged for the next goal) or gone;
 * :mod:`.node`       the Zenoh node: subscribers, the paced loop, ``servo_cp`` and ``controller/status``;
 * :mod:`.realtime`   opt-in SCHED_FIFO for the loop thread (``wary run --realtime``);
 * :mod:`.client`     a plain Zenoh client of the controller and the arm (demo, tests, bench);

@@ -46,6 +46,20 @@ where the commands put it) or a settle timeout stop the motion ("stopped", with 
 goal is needed). A malformed
 ``scene/obstacles`` message pauses the motion until a valid one arrives. An exception in a tick is
 a "fault" (the node reports it; a new goal tries again).
+
+**Faults of the inputs** (the inbox, :mod:`.inbox` and :mod:`.freshness`, drops duplicates,
+out-of-order samples and suspected clock jumps before they get here):
+
+* a confirmed **clock jump** of an arm stream (``measured_cp``, ``operating_state``: the arm's
+  clock moved by more than a second) stops a motion in progress ("stopped", reason
+  ``clock jump: <key> stamps jumped by <s> s ...``; a new goal is needed); at rest it is counted;
+* ``operating_state`` **in doubt** (a sample on another clock, not yet confirmed or refuted) is an
+  arm problem: goals are rejected and a motion stops until it is resolved;
+* ``scene/obstacles`` in doubt pauses the motion like a malformed message (it resumes by itself).
+
+**A new model** (:meth:`Controller.offer_model`, from the node's model-directory watcher,
+:mod:`.model_watch`) is installed at the next goal that arrives while no motion is in progress,
+never mid-motion: a goal that arrives while moving is still planned on the old model.
 """
 
 from __future__ import annotations

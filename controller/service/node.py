@@ -16,7 +16,14 @@ latency to the compute time instead of up to a period of waiting.
 The status JSON holds the controller's part (:meth:`.control.Controller.status`: state, reason,
 goal, distance to goal, obstacles with class, distance and clearance, ...) and ``loop`` (rate,
 latency p50/p99, gaps, deadline misses; see :mod:`.figures`), ``received`` and ``dropped``
-message counts per input, ``arm_name``, ``seq`` and ``stamp`` (sender's wall clock).
+message counts per input, ``inputs`` (per input: the stamp filter's verdict counts, clock jumps,
+doubt, lag excess and drops by reason, and for goals the last ``held`` one; :mod:`.inbox`),
+``model`` (the directory) and ``model_watch`` (what is on disk: :mod:`.model_watch`),
+``arm_name``, ``seq`` and ``stamp`` (sender's wall clock).
+
+The model directory is looked at every second by a :class:`~.model_watch.ModelWatcher` thread;
+a changed model is read there and offered to the controller, which installs it at the next goal
+that arrives while no motion is in progress. A vanished directory leaves the loaded model running.
 """
 
 from __future__ import annotations
