@@ -16,7 +16,8 @@ What it does (random but seeded, ``WARY_SOAK_SEED``, default 7):
   ``VmRSS``) every second, fitted by least squares after the first minute (MB/min); the loop
   figures of the recent window every 10 s (for a trend).
 
-The JSON: duration, goals sent/reached/superseded (replaced mid-motion), stops by reason
+The JSON: duration, goals sent/reached/superseded (replaced mid-motion)/paused at the next one
+(a protective stop still waiting for the path to clear when the next goal came), stops by reason
 (numbers stripped), faults, deadline misses, messages dropped per key and reason, memory slope,
 and rate/latency/gap figures. ``WARY_SOAK_OUT=<file>`` also writes it to a file. The test fails
 only if the controller dies, reports a fault, or never reaches a goal: figures are for reading.
@@ -140,6 +141,13 @@ class Scene:
         return np.clip(tool + 0.05, LOW, HIGH)
 
 
+def is_end(status: dict) -> bool:
+    """The controller is done with its goal: holding, a fault, or stopped for good (a protective
+    stop is a pause: it resumes by itself once the path is clear)."""
+    st = status["state"]
+    return st in ("holding", "fault") or (st == "stopped" and not status["reason"].startswith("protective stop"))
+
+
 def test_soak(planar_model_dir, capsys):
     rng = random.Random(SEED)
     scene = Scene(rng)
@@ -152,7 +160,7 @@ def test_soak(planar_model_dir, capsys):
     windows: list[dict] = []
     stop = threading.Event()
     lock = threading.Lock()
-    sent = reached = superseded = 0
+    sent = reached = superseded = paused = 0
     stops, ends = Counter(), Counter()
     try:
         sim.start()
@@ -207,12 +215,16 @@ def test_soak(planar_model_dir, capsys):
                     next_change = time.monotonic() + rng.uniform(1.5, 4.0)
                 s = client.status
                 if s["seq"] > seq and s["goal"] is not None and np.allclose(s["goal"], g3, atol=1e-6) \
-                        and s["state"] in ("holding", "stopped", "fault"):
+                        and not s["planning"] and is_end(s):
                     outcome = s
                     break
                 time.sleep(0.02)
             if outcome is None:
-                superseded += 1
+                s = client.status
+                if s["state"] == "stopped" and s["reason"].startswith("protective stop"):
+                    paused += 1  # still waiting for the path to clear when the next goal came
+                else:
+                    superseded += 1
                 continue
             ends[outcome["state"]] += 1
             if outcome["state"] == "holding":
@@ -244,6 +256,7 @@ def test_soak(planar_model_dir, capsys):
         "goals_sent": sent,
         "goals_reached": reached,
         "goals_superseded": superseded,
+        "goals_paused_at_next": paused,
         "ends": dict(ends),
         "stops_by_reason": dict(stops),
         "faults": status["counts"]["faults"],
@@ -265,6 +278,8 @@ def test_soak(planar_model_dir, capsys):
         "commands": status["loop"]["commands"],
         "counts": status["counts"],
         "recent_first_last": [windows[0], windows[-1]] if windows else [],
+        "recent_latency_p99_ms": [w["latency_p99_ms"] for w in windows],
+        "recent_gap_p99_ms": [w["gap_p99_ms"] for w in windows],
         "recent_latency_p99_ms_slope_per_min": slope_per_min(
             [(w["t_s"], w["latency_p99_ms"]) for w in windows if w["latency_p99_ms"] is not None]),
         "sim_overruns": sim_status.get("overruns"),
