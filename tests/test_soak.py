@@ -6,7 +6,7 @@ every few seconds; prints one JSON object. Skipped unless ``WARY_SOAK=<seconds>`
 What it does (random but seeded, ``WARY_SOAK_SEED``, default 7):
 
 * goals: a random point of the planar demo's workspace (task coordinates 0..0.15 x 0..0.12 m on
-  the simulator's default plane), at least 5 cm from the tool and 4.5 cm from every obstacle;
+  the simulator's default plane), at least 5 cm from the tool and 6 cm from every obstacle;
   the next goal follows once the controller is holding or stopped, or after 2-5 s while it is
   still moving (a goal change mid-motion);
 * obstacles: every 1.5-4 s one appears (a cat, a chair, a marker, or an unknown label: ``dog``,
@@ -47,7 +47,8 @@ ORIGIN = np.array(DEFAULT_PLANE_ORIGIN)
 OBST = "test/obstacles"
 LOW, HIGH = np.array([0.0, 0.0]), np.array([0.15, 0.12])  # m, task coordinates
 CLASSES = ("cat", "chair", "marker", "dog", "box")  # the last two are unknown labels
-CLEAR = 0.045  # m: goals and new obstacles keep this far from obstacles and the tool
+CLEAR = 0.045  # m: new obstacles keep this far from the tool and from each other
+GOAL_CLEAR = 0.06  # m: goals keep this far from every obstacle (a cat's learned clearance is 4-5 cm)
 WARM_UP = 60.0  # s of memory samples left out of the slope
 
 pytestmark = [
@@ -100,9 +101,9 @@ class Scene:
         self.events = Counter()
         self._n = 0
 
-    def _free(self, p: np.ndarray, tool: np.ndarray, skip: str | None = None) -> bool:
+    def _free(self, p: np.ndarray, tool: np.ndarray, skip: str | None = None, clear: float = CLEAR) -> bool:
         return np.linalg.norm(p - tool) >= CLEAR and all(
-            np.linalg.norm(p - q) >= CLEAR for k, (_, q) in self.obstacles.items() if k != skip)
+            np.linalg.norm(p - q) >= clear for k, (_, q) in self.obstacles.items() if k != skip)
 
     def change(self, tool: np.ndarray) -> None:
         rng = self.rng
@@ -136,7 +137,7 @@ class Scene:
     def goal(self, tool: np.ndarray) -> np.ndarray:
         for _ in range(100):
             g = np.array([self.rng.uniform(LOW[0], HIGH[0]), self.rng.uniform(LOW[1], HIGH[1])])
-            if np.linalg.norm(g - tool) >= 0.05 and self._free(g, tool):
+            if np.linalg.norm(g - tool) >= 0.05 and self._free(g, tool, clear=GOAL_CLEAR):
                 return g
         return np.clip(tool + 0.05, LOW, HIGH)
 
