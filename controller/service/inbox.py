@@ -108,12 +108,15 @@ class Inbox:
         self._drop(topic, "wrong frame", f"frame_id {frame_id!r}, expected {self.frame_id!r}")
         return False
 
-    def _filtered(self, topic: str, stamp: float, arrival: float, detail: str = "") -> str:
-        """"" when the stamp passes the topic's filter; else the reason it was dropped (counted here)."""
+    def _filtered(self, topic: str, stamp: float, arrival: float, store, detail: str = "") -> str:
+        """"" when the stamp passes the topic's filter, after ``store()`` ran under the same lock (so
+        two callback threads cannot store out of order); else the reason it was dropped (counted here)."""
         with self._lock:
             f = self.filters[topic]
             verdict = f.check(stamp, arrival)
             doubt = f.doubt()
+            if verdict not in DROPPED:
+                store()
             if verdict == ACCEPT_JUMP:
                 j = f.last_jump()
                 if topic in ARM_TOPICS:
@@ -140,12 +143,12 @@ class Inbox:
             return self._drop(MEASURED_CP, "malformed", f"{type(exc).__name__}: {exc}")
         if not self._frame_ok(MEASURED_CP, msg.frame_id):
             return None
-        if self._filtered(MEASURED_CP, msg.stamp, arrival):
-            return None
-        with self._lock:
+        def store() -> None:
             self.pose_seq += 1
             self._pose = PoseSample(msg.position, msg.orientation, msg.stamp, arrival, self.pose_seq)
-        self.wake.set()
+
+        if not self._filtered(MEASURED_CP, msg.stamp, arrival, store):
+            self.wake.set()
         return None
 
     def on_operating_state(self, sample) -> None:
@@ -155,10 +158,10 @@ class Inbox:
             msg = codec.decode_operating_state(sample.payload.to_bytes())
         except Exception as exc:
             return self._drop(OPERATING_STATE, "malformed", str(exc))
-        if self._filtered(OPERATING_STATE, msg.stamp, arrival, f" ({msg.state})"):
-            return None
-        with self._lock:
+        def store() -> None:
             self._arm = ArmSample(str(msg.state), bool(msg.is_homed), bool(msg.is_busy), arrival)
+
+        self._filtered(OPERATING_STATE, msg.stamp, arrival, store, f" ({msg.state})")
         return None
 
     def on_obstacles(self, sample) -> None:
@@ -174,12 +177,12 @@ class Inbox:
             with self._lock:
                 self._malformed_obstacles = True
             return None
-        if self._filtered(OBSTACLES, msg.stamp, arrival):
-            return None
-        with self._lock:
+        def store() -> None:
             self._obstacles_seq += 1
             self._obstacles = DetectionsSample(msg.detections, arrival, self._obstacles_seq)
             self._malformed_obstacles = False
+
+        self._filtered(OBSTACLES, msg.stamp, arrival, store)
         return None
 
     def on_goal(self, sample) -> None:
@@ -192,16 +195,16 @@ class Inbox:
         if not self._frame_ok(GOAL, msg.frame_id):
             return None
         p = [round(float(v), 6) for v in msg.position]
-        why = self._filtered(GOAL, msg.stamp, arrival, f" (goal {p})")
+        def store() -> None:
+            self._goal_seq += 1
+            self._goal = GoalSample(msg.position, arrival, self._goal_seq)
+            self.held_goal = None
+
+        why = self._filtered(GOAL, msg.stamp, arrival, store, f" (goal {p})")
         if why:
             with self._lock:
                 self.held_goal = {"position": p, "stamp": msg.stamp, "reason": why,
                                   "doubt": self.filters[GOAL].doubt()}
-            return None
-        with self._lock:
-            self._goal_seq += 1
-            self._goal = GoalSample(msg.position, arrival, self._goal_seq)
-            self.held_goal = None
         return None
 
     # ------------------------------------------------------------------------------ the loop's side
