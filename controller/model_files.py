@@ -134,11 +134,14 @@ class Model:
     default_class: str | None = None
     frame: str | None = None
     training: dict | None = None
+    standoffs: dict[str, float] | None = None
+    features: dict[str, str] | None = None
 
 
-def class_document(name: str, params: ClassParams) -> dict:
-    """The YAML document of one learned class (a Gaussian term on the centre feature)."""
-    return {
+def class_document(name: str, params: ClassParams, standoff: float = 0.0, feature: str = "centre") -> dict:
+    """The YAML document of one learned class: a Gaussian term on the ``centre`` (or ``push``) feature,
+    centred ``standoff`` m behind the object."""
+    doc = {
         "name": name,
         "plugin": "gaussian",
         "parameters": {
@@ -146,8 +149,11 @@ def class_document(name: str, params: ClassParams) -> dict:
             "covariance": [[float(v) for v in row] for row in params.covariance],
             "frame": "path",
         },
-        "feature": "centre",
+        "feature": feature,
     }
+    if standoff > 0:
+        doc["standoff"] = float(standoff)
+    return doc
 
 
 LEARNED_HEADER = "# learned by wary learn\n"
@@ -206,7 +212,9 @@ def write_model(directory: str | Path, model: Model) -> Path:
             raise InputError(f"class {file_stem_problem(name)}", file=directory, field="classes")
     files: dict[str, bytes] = kept_files(directory)
     for name, params in sorted(model.classes.items()):
-        text = LEARNED_HEADER + yaml.safe_dump(class_document(name, params), sort_keys=False)
+        standoff = (model.standoffs or {}).get(name, 0.0)
+        feature = (model.features or {}).get(name, "centre")
+        text = LEARNED_HEADER + yaml.safe_dump(class_document(name, params, standoff, feature), sort_keys=False)
         files[f"obstacle_classes/{name}.yaml"] = text.encode("utf-8")
     s = model.settings
     doc = {
@@ -251,6 +259,8 @@ def read_model(directory: str | Path) -> Model:
     c = spec.controller
     settings = ControllerSettings(c.horizon, c.dt, c.max_iter, c.tol, limits, spec.weights.qv, spec.weights.ra)
     classes = {}
+    standoffs = {}
+    features = {}
     for name in spec.classes:
         cpath = directory / "obstacle_classes" / f"{name}.yaml"
         if not cpath.is_file():
@@ -262,5 +272,9 @@ def read_model(directory: str | Path) -> Model:
             raise InputError(f"expected a {d}x{d} covariance for this {d}-D model", file=cpath,
                              field="parameters.covariance")
         classes[name] = ClassParams(float(params.weight), cov)
+        if definition.spec.standoff > 0:
+            standoffs[name] = float(definition.spec.standoff)
+        if definition.spec.feature != "centre":
+            features[name] = definition.spec.feature
     return Model(skill, d, spec.duration, settings, np.diag(Q).copy(), classes, spec.default_class, spec.frame,
-                 spec.training)
+                 spec.training, standoffs, features)

@@ -13,6 +13,10 @@ The table top lies ``TABLE_BELOW_PLANE`` below the plane; walls stand on the tab
 along each polyline segment. Obstacles are bodies centred at their position; their shape comes
 from a geometry hook (``geometry_for``), by default a sphere (see
 :func:`default_obstacle_geometry`).
+
+A scene with a ``sweep`` section (the sweeping task, :mod:`wary.controller.sweep_scene`) also gets
+a brush on the tool and a dust pan, its table at ``sweep.table_below_plane``, and its loose objects
+standing on the table with their mass and friction (:mod:`.sweep`).
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ TABLE_SIZE = (0.50, 0.50, 0.02)  # m, full extents
 WALL_HEIGHT = 0.020  # m, above the table top
 WALL_THICKNESS = 0.003  # m
 DEFAULT_OBSTACLE_RADIUS = 0.005  # m, a 1 cm marker when nothing else is known
+V_PLATE = 0.002  # m, thickness of the plates that make a brush's V face
 
 
 @dataclass(frozen=True)
@@ -133,21 +138,33 @@ def default_obstacle_geometry(obstacle: ObstacleSpec) -> Geometry:
 
 @dataclass(frozen=True)
 class BoxBody:
-    """A static box: ``center`` (3,) m, full ``extents`` (3,) m, rotated by ``yaw`` rad about z."""
+    """A static box: ``center`` (3,) m, full ``extents`` (3,) m, rotated by ``yaw`` rad about z.
+
+    ``friction`` is its lateral friction coefficient (None: PyBullet's default); ``name`` says what
+    it is in contact reports (e.g. ``"pan"``).
+    """
 
     center: np.ndarray
     extents: np.ndarray
     yaw: float = 0.0
+    friction: float | None = None
+    name: str = ""
 
 
 @dataclass(frozen=True)
 class PlacedObstacle:
-    """An obstacle in ``PSM1_base``: ``position`` (3,) m, bounding-box ``size`` (3,) m, shape."""
+    """An obstacle in ``PSM1_base``: ``position`` (3,) m, bounding-box ``size`` (3,) m, shape.
+
+    ``mass`` > 0 (kg) makes it a loose body that rests on the table and can be pushed, with lateral
+    ``friction``; 0 is a static obstacle.
+    """
 
     class_name: str
     position: np.ndarray
     size: np.ndarray
     geometry: Geometry
+    mass: float = 0.0
+    friction: float | None = None
 
 
 @dataclass(frozen=True)
@@ -161,13 +178,52 @@ class SceneLayout:
     obstacles: tuple[PlacedObstacle, ...] = ()
     start: np.ndarray | None = None
     goal: np.ndarray | None = None
+    brush: BrushBody | None = None
+    fixtures: tuple[BoxBody, ...] = ()
 
 
-def table_body(plane_origin: np.ndarray) -> BoxBody:
-    """The table: its top ``TABLE_BELOW_PLANE`` below the plane, centred under the RCM."""
+@dataclass(frozen=True)
+class BrushBody:
+    """A brush held by the tool, its centre ``offset`` (3,) m from the tool tip in ``PSM1_base`` axes
+    (it stays level): ``extents`` (3,) m (depth x, width y, height z); its face a V of ``v_angle``
+    rad per half (two boxes, the middle set back; 0: one box); ``mass`` kg, lateral ``friction``,
+    soft-contact ``stiffness`` N/m and ``damping`` N s/m (compliant bristles)."""
+
+    extents: np.ndarray
+    offset: np.ndarray
+    mass: float
+    friction: float
+    stiffness: float
+    damping: float
+    v_angle: float = 0.0
+
+    def parts(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """The boxes making the brush: (centre (3,) m in the brush frame, full extents (3,) m, yaw rad).
+
+        The block itself (``depth`` x ``width``), and with a V two plates ``V_PLATE`` thick in front
+        of it whose front faces run from the middle of the block's face (x = depth/2, y = 0) to its
+        ends, ``width/2 tan(v_angle)`` further forward.
+        """
+        d, w, h = (float(v) for v in self.extents)
+        a = float(self.v_angle)
+        out = [(np.zeros(3), np.array([d, w, h]), 0.0)]
+        if a <= 0:
+            return out
+        length = (w / 2) / math.cos(a)
+        for side in (1.0, -1.0):
+            mid = np.array([d / 2 + (w / 4) * math.tan(a), side * w / 4])  # middle of this half's front face
+            normal = np.array([math.cos(a), -side * math.sin(a)])  # its outward (forward) normal
+            c = mid - normal * V_PLATE / 2
+            out.append((np.array([c[0], c[1], 0.0]), np.array([V_PLATE, length, h]), -side * a))
+        return out
+
+
+def table_body(plane_origin: np.ndarray, below: float = TABLE_BELOW_PLANE,
+               friction: float | None = None) -> BoxBody:
+    """The table: its top ``below`` m (default ``TABLE_BELOW_PLANE``) below the plane, centred under the RCM."""
     ext = np.array(TABLE_SIZE)
-    top = float(plane_origin[2]) - TABLE_BELOW_PLANE
-    return BoxBody(np.array([0.0, 0.0, top - ext[2] / 2]), ext)
+    top = float(plane_origin[2]) - below
+    return BoxBody(np.array([0.0, 0.0, top - ext[2] / 2]), ext, friction=friction, name="table")
 
 
 def wall_bodies(
@@ -224,6 +280,10 @@ def layout_scene(
     origin = plane_origin_of(scene, plane_origin)
     if scene is None:
         return SceneLayout(3, origin, table_body(origin))
+    if scene.sweep is not None:
+        from .sweep import sweep_layout
+
+        return sweep_layout(scene, origin, geometry_for)
     return SceneLayout(
         scene.dim,
         origin,
