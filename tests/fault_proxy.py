@@ -18,8 +18,10 @@ Faults per input topic (:class:`Faults`, changed at any time with :meth:`FaultPr
 ``offset`` s added to every stamp (the sender's clock jumps), ``duplicate_every`` k (every k-th
 message sent twice in a row), ``swap_every`` k (every k-th message held back and sent after the
 next one: out of order), ``late_copy_every`` k with ``late_copy_delay`` s (a copy of every k-th
-message sent again that much later, as over a second, slower path). At most one of the last three
-happens to any one message; :attr:`FaultProxy.injected` counts what was done per topic and kind.
+message sent again that much later, as over a second, slower path), ``delay`` s (every message,
+copies included, goes out that much later, in order: a slow link). At most one of ``duplicate_every``,
+``swap_every`` and ``late_copy_every`` happens to any one message; :attr:`FaultProxy.injected`
+counts what was done per topic and kind.
 
 The relay listens on its own port: a test client connects to the simulator and to the relay.
 """
@@ -56,6 +58,7 @@ class Faults:
     swap_every: int = 0
     late_copy_every: int = 0
     late_copy_delay: float = 0.1
+    delay: float = 0.0
 
 
 class FaultProxy:
@@ -145,6 +148,11 @@ class FaultProxy:
                     out.append(held)
                 if kind:
                     self.injected[topic][kind] += 1
+                if f.delay > 0:
+                    for d in out:
+                        self._after(f.delay, topic, d)
+                    self.injected[topic]["delayed"] += len(out)
+                    out = []
                 self.forwarded[topic] += 1
             for d in out:
                 pub.put(d)

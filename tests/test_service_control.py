@@ -79,14 +79,17 @@ class Loop:
         g = self.frame.to_base(np.asarray(task_goal, float), z)
         self.goal = GoalSample(g, self.t, 1 if self.goal is None else self.goal.seq + 1)
 
+    def inputs(self) -> Inputs:
+        """What the inbox would hand the controller now."""
+        return Inputs(self.last_pose, self.arm_state, self.detections, self.goal, self.perception_ok)
+
     def step(self):
         self.t += PERIOD
         if self.fresh or self.last_pose is None:
             self.seq += 1
             self.last_pose = PoseSample(self.arm.at(self.t), Q_ID, self.t, self.t + 2e-4, self.seq)
         now = self.t + 4e-4
-        cmd = self.ctl.tick(Inputs(self.last_pose, self.arm_state, self.detections, self.goal, self.perception_ok),
-                            now)
+        cmd = self.ctl.tick(self.inputs(), now)
         if cmd is not None:
             self.arm.command(now + 2e-4, cmd.position)
             self.commands.append((now, self.frame.to_task(cmd.position)))

@@ -18,11 +18,10 @@ from wary.controller.service.control import (
     STOPPED,
     ClockJumpEvent,
     Inputs,
-    PoseSample,
     nominal_duration,
 )
 
-from .test_service_control import PERIOD, Q_ID, SCENES, Loop, scene_detections
+from .test_service_control import SCENES, Loop, scene_detections
 
 
 class FaultLoop(Loop):
@@ -38,21 +37,10 @@ class FaultLoop(Loop):
         seq = 1 if self.clock_jump is None else self.clock_jump.seq + 1
         self.clock_jump = ClockJumpEvent("PSM1/measured_cp", offset, self.t, seq)
 
-    def step(self):
-        self.t += PERIOD
-        if self.fresh or self.last_pose is None:
-            self.seq += 1
-            self.last_pose = PoseSample(self.arm.at(self.t), Q_ID, self.t, self.t + 2e-4, self.seq)
-        now = self.t + 4e-4
-        inp = Inputs(self.last_pose, self.arm_state, self.detections, self.goal,
-                     self.perception_ok and not self.perception_problem, arm_doubt=self.arm_doubt,
-                     perception_problem=self.perception_problem, clock_jump=self.clock_jump)
-        cmd = self.ctl.tick(inp, now)
-        if cmd is not None:
-            self.arm.command(now + 2e-4, cmd.position)
-            self.commands.append((now, self.frame.to_task(cmd.position)))
-        self.path.append(self.frame.to_task(self.last_pose.position))
-        return cmd
+    def inputs(self) -> Inputs:
+        return Inputs(self.last_pose, self.arm_state, self.detections, self.goal,
+                      self.perception_ok and not self.perception_problem, arm_doubt=self.arm_doubt,
+                      perception_problem=self.perception_problem, clock_jump=self.clock_jump)
 
 
 def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_reaches(planar_model_dir):

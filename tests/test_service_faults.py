@@ -135,6 +135,40 @@ def test_duplicated_late_and_out_of_order_measured_cp_are_dropped_and_counted(ri
 
 
 @RERUN_ON_STALL
+def test_a_delayed_measured_cp_stream_is_reported_bounded_and_recovers(rig):
+    # 80 ms on every pose: later than the 50 ms staleness budget, yet arrivals stay 2 ms apart, so
+    # only the stamps' lag tells; documented: accepted, reported as late, and during a motion
+    # bounded by the tracking-error stop; a timely stream again reaches a new goal
+    c = rig.client
+    c.publish_obstacles([])
+    start, goal = np.array([0.02, 0.02]), np.array([0.10, 0.06])
+    rig.ready_at(start)
+    before = rig.inputs(MEASURED_CP)
+    rig.proxy.set(MEASURED_CP, delay=0.08)
+    try:
+        settle(0.5)
+        slow = rig.inputs(MEASURED_CP)
+        end, path = rig.go(goal)
+    finally:
+        rig.proxy.set(MEASURED_CP)
+    assert slow["lag_excess_ms"] > 60, slow  # reported while the stream is slow
+    assert end["state"] == "holding" or (end["state"] == "stopped" and end["reason"].startswith("tracking error")), \
+        (end, rig.logs())
+    if end["state"] == "holding":
+        assert np.linalg.norm(path[-1] - goal) < 0.002
+    n_servo = c.n_servo
+    settle(0.3)
+    assert c.n_servo == n_servo, "servo_cp after the motion ended"
+    after = rig.inputs(MEASURED_CP)
+    assert after["late"] - before["late"] > 100, (before, after)  # every delayed pose of the motion
+    assert after["suspect"] == before["suspect"] and after["clock_jumps"] == before["clock_jumps"], after
+    end, path = rig.go(start)  # timely again: reached
+    assert end["state"] == "holding", (end, rig.logs())
+    assert np.linalg.norm(path[-1] - start) < 0.002
+    assert rig.ctl.alive()
+
+
+@RERUN_ON_STALL
 def test_duplicated_and_older_goals_and_obstacles_are_ignored(rig):
     c = rig.client
     start, goal = np.array([0.02, 0.02]), np.array([0.12, 0.08])
