@@ -13,16 +13,14 @@ import contextlib
 import json
 import os
 import re
-import subprocess
-import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
 
 import zenoh
+from wary.controller.service import launch
+from wary.controller.service.client import wait_until
 from wary.controller.wire.session import zenoh_config
-from wary.sim.launch import kill_process_group, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 DEPLOY = ROOT / "deploy" / "zenoh"
@@ -39,36 +37,12 @@ def working_directory(path: Path):
         os.chdir(old)
 
 
-class WaryProcess:
-    """``python -m wary ARGS...`` in a new process group, its output in a log file.
-
-    Parameters
-    ----------
-    args: the ``wary`` arguments. cwd: its working directory (the PKI directory).
-    """
+class WaryProcess(launch.WaryProcess):
+    """:class:`wary.controller.service.launch.WaryProcess` run in ``cwd`` (the PKI directory), which
+    can wait for a line of its output."""
 
     def __init__(self, *args: str, cwd: Path, env: dict | None = None):
-        self.args = [sys.executable, "-m", "wary", *args]
-        self.cwd = Path(cwd)
-        self._log = tempfile.NamedTemporaryFile(prefix="wary-proc-", suffix=".log", delete=False)
-        self.log_path = Path(self._log.name)
-        self.proc: subprocess.Popen | None = None
-        self.env = env
-
-    def start(self) -> WaryProcess:
-        env = dict(os.environ, PYTHONUNBUFFERED="1", **(self.env or {}))
-        self.proc = subprocess.Popen(
-            self.args, cwd=self.cwd, stdin=subprocess.DEVNULL, stdout=self._log,
-            stderr=subprocess.STDOUT, start_new_session=True, env=env,
-        )
-        return self
-
-    def log_text(self) -> str:
-        self._log.flush()
-        try:
-            return self.log_path.read_text(errors="replace")
-        except OSError:
-            return ""
+        super().__init__(*args, name="proc", cwd=Path(cwd), env=env)
 
     def wait_for(self, pattern: str, timeout: float = 30.0) -> re.Match:
         """Wait until the output matches ``pattern`` (regex); fails with the log if it never does."""
@@ -78,21 +52,11 @@ class WaryProcess:
             m = re.search(pattern, self.log_text())
             if m:
                 found.append(m)
-            return bool(m) or (self.proc is not None and self.proc.poll() is not None)
+            return bool(m) or not self.alive()
 
         wait_until(seen, timeout, period=0.05)
-        assert found, f"{' '.join(self.args[2:])} never printed {pattern!r}:\n{self.log_text()}"
+        assert found, f"wary {' '.join(self.args)} never printed {pattern!r}:\n{self.log_text()}"
         return found[0]
-
-    def stop(self, timeout: float = 5.0) -> int | None:
-        code = kill_process_group(self.proc, timeout) if self.proc is not None else None
-        self._log.close()
-        return code
-
-    def cleanup(self) -> None:
-        self.stop()
-        with contextlib.suppress(OSError):
-            self.log_path.unlink()
 
 
 def client_config(name: str, pki: Path, connect: str, **inserts):

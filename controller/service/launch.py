@@ -29,6 +29,20 @@ def loopback(port: int) -> str:
     return f"tcp/127.0.0.1:{port}"
 
 
+def kill_process_group(proc: subprocess.Popen, timeout: float = 5.0) -> int | None:
+    """SIGTERM ``proc``'s process group, then SIGKILL after ``timeout`` s; returns its exit code."""
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout)
+    return proc.returncode
+
+
 class WaryProcess:
     """``python -m wary ARGS...`` in a new process group.
 
@@ -36,19 +50,24 @@ class WaryProcess:
     ----------
     args: the command line after ``wary``, e.g. ``("run", "--model", "m", "--listen", ep)``.
     name: for the log file's name.
+    cwd: its working directory (default: this one's). env: variables to set on top of this environment.
     """
 
-    def __init__(self, *args: str, name: str = "wary"):
+    def __init__(self, *args: str, name: str = "wary", cwd: Path | None = None, env: dict | None = None):
         self.args = [str(a) for a in args]
+        self.cwd = cwd
+        self.env = dict(env or {})
         self.proc: subprocess.Popen | None = None
         self._log = tempfile.NamedTemporaryFile(prefix=f"wary-{name}-", suffix=".log", delete=False)
         self.log_path = Path(self._log.name)
 
     def start(self) -> WaryProcess:
         # one BLAS thread: OpenBLAS workers spin on the other core after each call (see wary run)
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
-        self.proc = subprocess.Popen([sys.executable, "-m", "wary", *self.args], stdin=subprocess.DEVNULL,
-                                     stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1"),
+               "PYTHONUNBUFFERED": "1", **self.env}
+        self.proc = subprocess.Popen([sys.executable, "-m", "wary", *self.args], cwd=self.cwd,
+                                     stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True, env=env)
         return self
 
     def alive(self) -> bool:
@@ -62,16 +81,7 @@ class WaryProcess:
 
     def stop(self, timeout: float = 5.0) -> int | None:
         """SIGTERM the process group, then SIGKILL after ``timeout`` s; returns the exit code."""
-        code = None
-        if self.proc is not None:
-            if self.proc.poll() is None:
-                self.signal(signal.SIGTERM)
-                try:
-                    self.proc.wait(timeout)
-                except subprocess.TimeoutExpired:
-                    self.signal(signal.SIGKILL)
-                    self.proc.wait(timeout)
-            code = self.proc.returncode
+        code = None if self.proc is None else kill_process_group(self.proc, timeout)
         self._log.flush()
         return code
 

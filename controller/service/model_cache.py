@@ -46,14 +46,17 @@ def demos_key(demo_dir: str | Path) -> str:
 
 
 def cached_model(demo_dir: str | Path, cache_root: str | Path | None = None,
-                 on_stage: Callable[[str], None] | None = None) -> tuple[Path, bool]:
-    """The model learned from ``demo_dir``, learning it on a cache miss; returns (model dir, was cached)."""
+                 on_stage: Callable[[str], None] | None = None, key: str | None = None) -> tuple[Path, bool]:
+    """The model learned from ``demo_dir``, learning it on a cache miss; returns (model dir, was cached).
+
+    key: the cache entry's name under ``<cache root>/models/`` (default :func:`demos_key`).
+    """
     from ..demonstrations import load_demo_dir
     from ..learning import learn
     from ..model_files import write_model
 
     root = Path(cache_root) if cache_root is not None else default_cache_root()
-    final = root / "models" / demos_key(demo_dir)
+    final = root / "models" / (key or demos_key(demo_dir))
     if (final / "skill.yaml").is_file():
         return final, True
     final.parent.mkdir(parents=True, exist_ok=True)

@@ -10,13 +10,8 @@ so a crash never leaves half a model and two processes racing keep the first com
 from __future__ import annotations
 
 import hashlib
-import logging
-import os
-import shutil
 from collections.abc import Callable
 from pathlib import Path
-
-log = logging.getLogger("wary.sweep")
 
 
 def sweep_model_key(demo_dir: str | Path) -> str:
@@ -38,26 +33,6 @@ def sweep_model_key(demo_dir: str | Path) -> str:
 def sweep_model(demo_dir: str | Path, cache_root: str | Path | None = None,
                 on_stage: Callable[[str], None] | None = None) -> tuple[Path, bool]:
     """The model learned from ``demo_dir`` (default options), learning it on a cache miss; (dir, was cached)."""
-    from ..demonstrations import load_demo_dir
-    from ..learning import learn
-    from ..model_files import write_model
-    from ..service.model_cache import default_cache_root
+    from ..service.model_cache import cached_model
 
-    root = Path(cache_root) if cache_root is not None else default_cache_root()
-    final = root / "models" / f"sweep-{sweep_model_key(demo_dir)}"
-    if (final / "skill.yaml").is_file():
-        return final, True
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.parent / f".{final.name}.{os.getpid()}.tmp"
-    shutil.rmtree(tmp, ignore_errors=True)
-    try:
-        write_model(tmp, learn(load_demo_dir(demo_dir), on_stage=on_stage))
-        try:
-            tmp.rename(final)
-        except OSError:
-            if not (final / "skill.yaml").is_file():
-                raise
-            log.info("another process cached %s first", final)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return final, False
+    return cached_model(demo_dir, cache_root, on_stage, key=f"sweep-{sweep_model_key(demo_dir)}")
