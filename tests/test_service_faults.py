@@ -58,12 +58,12 @@ def settle(seconds: float = 0.3) -> None:
 class ProxyRig(Rig):
     """Simulator, controller in namespace ``relay``, the fault proxy between them, a client."""
 
-    def __init__(self, model_dir):
+    def __init__(self, model_dir, *run_args: str):
         self.model_dir = model_dir
         self.sim_port, self.ctl_port, self.proxy_port = free_tcp_port(), free_tcp_port(), free_tcp_port()
         self.sim = SimProcess(port=self.sim_port)
         self.ctl = WaryProcess("run", "--model", str(model_dir), "--listen", loopback(self.ctl_port),
-                               "--namespace", NS, "--obstacles-key", OBST, name="run")
+                               "--namespace", NS, "--obstacles-key", OBST, *run_args, name="run")
         self.proxy: FaultProxy | None = None
         self.client: ControllerClient | None = None
 
@@ -166,6 +166,32 @@ def test_a_delayed_measured_cp_stream_is_reported_bounded_and_recovers(rig):
     assert end["state"] == "holding", (end, rig.logs())
     assert np.linalg.norm(path[-1] - start) < 0.002
     assert rig.ctl.alive()
+
+
+@RERUN_ON_STALL
+def test_with_adapt_lag_a_slow_link_is_measured_and_goals_are_reached(planar_model_dir):
+    # the same 80 ms on every pose, to a controller run with --adapt-lag: the lag it measures during
+    # the first motion (the sim's ~3 ms plus the link's 80) is used from then on, so motions reach
+    r = ProxyRig(planar_model_dir, "--adapt-lag")
+    try:
+        r.start()
+        c = r.client
+        c.publish_obstacles([])
+        start, goal = np.array([0.02, 0.02]), np.array([0.10, 0.06])
+        r.ready_at(start)
+        r.proxy.set(MEASURED_CP, delay=0.08)
+        settle(0.5)
+        ends = []
+        for target in (goal, start, goal):
+            end, path = r.go(target)
+            ends.append((end["state"], end["reason"], np.linalg.norm(path[-1] - target)))
+        lag = c.fresh_status()["servo_lag"]
+    finally:
+        r.stop()
+    assert lag["adapt"] is True and lag["accepted"] > 0, lag
+    assert lag["in_use_ms"] == pytest.approx(83.0, abs=6.0), lag
+    assert [e[0] for e in ends[1:]] == ["holding", "holding"], ends  # the first may stop before a fit
+    assert all(e[2] < 0.002 for e in ends[1:]), ends
 
 
 @RERUN_ON_STALL

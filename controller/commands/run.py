@@ -31,6 +31,10 @@ def add_parser(sub) -> None:
                         "the simulator's default plane); give the simulator the same")
     p.add_argument("--servo-lag", type=float, metavar="S",
                    help="setpoint -> measurement lag used by the state estimate, s (default 0.003)")
+    p.add_argument("--adapt-lag", action="store_true", default=None,
+                   help="use the servo lag measured during motions (reported in controller/status either way)")
+    p.add_argument("--max-servo-lag", type=float, metavar="S",
+                   help="the longest servo lag the measurement tries, s (default 0.1)")
     p.add_argument("--filter-time", type=float, metavar="S",
                    help="state-estimate filter time constant, s (default 0.03; 0 = raw measurements)")
     p.add_argument("--stale-after", type=float, metavar="S",
@@ -48,7 +52,8 @@ def add_parser(sub) -> None:
 
 OPTION_FIELDS = {
     "arm": "arm", "namespace": "namespace", "rate": "rate", "horizon": "horizon", "max_iter": "max_iter",
-    "plane_origin": "plane_origin", "servo_lag": "servo_lag", "filter_time": "filter_time",
+    "plane_origin": "plane_origin", "servo_lag": "servo_lag", "adapt_lag": "adapt_lag",
+    "max_servo_lag": "max_servo_lag", "filter_time": "filter_time",
     "stale_after": "stale_after", "goal_tolerance": "goal_tolerance", "obstacles_key": "obstacles_key",
     "collision_window": "collision_window",
 }

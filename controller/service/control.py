@@ -75,6 +75,7 @@ from ..skill import Rollout
 from ..wire.codec import Detection
 from .estimator import StateEstimator
 from .frames import TaskFrame
+from .lag import LagTracker
 from .limiter import SetpointLimiter, step_toward
 from .perception import ObstacleTracker, detections_to_obstacles, obstacle_keys
 from .planner import InlinePlanner, RolloutRequest
@@ -274,6 +275,7 @@ class Controller:
         self.last_min_clearance = float("inf")
         self.predicted_contact: dict | None = None  # the plan's first contact beyond the collision window
         self.last_clock_jump: dict | None = None
+        self.lag = LagTracker(max_lag=settings.max_servo_lag, tick=settings.period)
         self.counts = {"goals": 0, "rejected": 0, "stops": 0, "pauses": 0, "faults": 0, "clamped": 0,
                        "arrivals": 0, "obstacle_updates": 0, "restarts": 0, "clock_jumps": 0, "model_reloads": 0}
         self.changes = 0  # bumped whenever state, reason or goal change (the node publishes then)
@@ -519,9 +521,16 @@ class Controller:
             if old is None or dd < old:
                 mo.min_distance[key] = float(dd)
 
+    @property
+    def lag_in_use(self) -> float:
+        """s: the servo lag the state estimate uses (the measured one with ``adapt_lag``, once there is one)."""
+        est = self.lag.estimate
+        return est if (self.settings.adapt_lag and est is not None) else self.settings.servo_lag
+
     def _start_stream(self, m: np.ndarray, now: float, sol) -> Stream:
-        est = StateEstimator(self.settings.servo_lag, self.settings.filter_time)
+        est = StateEstimator(self.lag_in_use, self.settings.filter_time)
         est.reset(m, now)
+        self.lag.reset(m, now)
         lim = SetpointLimiter(self.limits)
         lim.reset(m, now)
         z = float(self.position[2]) if self.dim == 2 else 0.0
@@ -555,6 +564,8 @@ class Controller:
             elapsed = now - st.t_plan
             p_pred, v_now = state_at(st.s0, st.U, dt, elapsed)
             if fresh:
+                if self.lag.measured(inp.pose.arrival, m) is not None and self.settings.adapt_lag:
+                    st.estimator.lag = self.lag_in_use
                 p_est = st.estimator.estimate(p_pred, m, inp.pose.arrival, dt_tick)
                 err = float(np.linalg.norm(st.estimator.innovation))
                 if err > self.settings.max_tracking_error:
@@ -614,6 +625,7 @@ class Controller:
         out = st.limiter.clamp(p, now + tau)
         self.counts["clamped"] += out.clamped
         st.estimator.record(now, out.position)
+        self.lag.command(now, out.position)
         if d == 2:
             st.z = step_toward(st.z, self.frame.plane_z, float(np.min(self.limits.vel)) * tau)
         return Command(self.frame.to_base(out.position, st.z if d == 2 else None), mo.orientation, out.clamped)
@@ -658,6 +670,8 @@ class Controller:
             "model_loaded": self.model_info,
             "model_pending": self.model_pending,
             "counts": dict(self.counts),
+            "servo_lag": {"in_use_ms": round(1000 * self.lag_in_use, 2), "adapt": self.settings.adapt_lag,
+                          **self.lag.summary()},
         }
         obstacles = []
         tracked = self.tracker.obstacles()

@@ -23,6 +23,9 @@ class ServiceSettings(BaseModel):
     stale_after: arm state older than this (since the last ``measured_cp`` arrival) stops the motion.
     servo_lag: from sending a setpoint to the arrival of a measurement that shows it (see
         :mod:`.estimator`); 3 ms measured against ``wary sim``.
+    adapt_lag: use the lag measured during motions (:mod:`.lag`) instead of ``servo_lag`` once one
+        is measured; it is measured and reported in ``controller/status`` either way.
+    max_servo_lag: the longest lag the measurement tries, s.
     filter_time: the state estimate's filter time constant (0: use each measurement fully).
     goal_tolerance: arrival: measured and commanded positions this close to the goal.
     plane_tolerance: a planar task accepts a goal only with the tool (and the goal) this close to the plane.
@@ -46,7 +49,9 @@ class ServiceSettings(BaseModel):
     max_iter: int | None = Field(None, ge=1, le=1000)
     plane_origin: tuple[float, float, float] = DEFAULT_PLANE_ORIGIN
     stale_after: float = Field(0.05, gt=0.0)
-    servo_lag: float = Field(0.003, ge=0.0, le=1.0)
+    servo_lag: float = Field(0.003, ge=0.0, le=0.5)
+    adapt_lag: bool = False
+    max_servo_lag: float = Field(0.1, gt=0.0, le=0.5)
     filter_time: float = Field(0.03, ge=0.0, le=10.0)
     goal_tolerance: float = Field(0.001, gt=0.0)
     plane_tolerance: float = Field(0.005, gt=0.0)
