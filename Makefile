@@ -33,6 +33,7 @@ bench: $(VENV)/.bench-installed
 	$(PY) bench/collision.py
 	$(PY) bench/sim.py
 	$(PY) bench/loop.py
+	$(PY) bench/lag.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -125,6 +125,7 @@ def main() -> int:
         "clamped": status["counts"]["clamped"],
         "restarts": status["counts"]["restarts"],
         "dropped": status["dropped"],
+        "servo_lag": status.get("servo_lag"),  # measured during the motions (wary run reports it always)
         "sim_overruns": sim_status.get("overruns"),  # the simulator itself ran > 50 ms late
         "sim_publish_hz": sim_status.get("publish_hz"),
         "ratios": {

@@ -100,15 +100,15 @@ class LagTracker:
 
     Parameters
     ----------
-    max_lag: s, the longest delay tried. step: s between candidates (a tick: finer gains little,
-        as held commands make the fit good to a tick anyway).
+    max_lag: s, the longest delay tried. step: s between candidates (half a tick: held commands
+        make a fit good to about a tick, and each fit costs about 0.2 ms at 101 candidates).
     window: measurements per fit. every: measurements between fits.
     min_travel: m the commands must travel over a window. max_rms: m, the largest residual accepted.
     max_sigma: s, the largest standard error accepted. tick: s, the command period.
     keep: accepted fits the median is taken over.
     """
 
-    def __init__(self, max_lag: float = 0.1, step: float = 0.002, window: int = 100, every: int = 25,
+    def __init__(self, max_lag: float = 0.1, step: float = 0.001, window: int = 100, every: int = 25,
                  min_travel: float = 0.004, max_rms: float = 0.0003, max_sigma: float = 0.001,
                  tick: float = 0.002, keep: int = 5):
         if not (max_lag > 0 and 0 < step <= max_lag and window >= 10 and every >= 1 and keep >= 1):
