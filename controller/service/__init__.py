@@ -7,6 +7,7 @@ Pure parts first, the network at the edge:
 * :mod:`.trajectory` double-integrator plans evaluated between model steps, warm starts,
   fractional reference windows;
 * :mod:`.estimator`  the state estimate (measured position, servo-lag compensated, filtered);
+* :mod:`.lag`        the servo lag measured online: the delay that best explains the measurements;
 * :mod:`.limiter`    the last clamp of every setpoint (velocity, acceleration, workspace);
 * :mod:`.perception` detections -> obstacles by class (move without rebuild, orient on the nominal);
 * :mod:`.control`    :class:`~.control.Controller`: inputs + time -> setpoint, the state machine;
