@@ -221,10 +221,7 @@ def test_duplicated_and_older_goals_and_obstacles_are_ignored(rig):
     c.put_raw(OBST, empty)
     old_cat = codec.Detection("cat", base(cat), np.full(3, 0.01), id="old_cat")
     c.put_raw(OBST, codec.encode_detections(codec.DetectionArray((old_cat,), t_obst - 0.3, FRAME)))
-    end = c.wait_state(("holding", "stopped", "fault"), 20)
-    path = to_plane(c.stop_recording(), ORIGIN)
-    assert end is not None, rig.logs()
-    raise_if_starved(end)
+    end, path = rig.finish()
     assert end["state"] == "holding", (end, rig.logs())
     assert np.linalg.norm(path[-1] - goal) < 0.002
     assert end["counts"]["goals"] == moving["counts"]["goals"] == before["counts"]["goals"] + 1

@@ -114,6 +114,11 @@ class Rig:
         c.start_recording()
         c.send_goal(to_base(np.asarray(task_goal, float), ORIGIN)[0])
         assert c.wait_state(("moving",), 5) is not None, (c.status, self.logs())
+        return self.finish(timeout)
+
+    def finish(self, timeout: float = 20.0) -> tuple[dict, np.ndarray]:
+        """Wait for the motion under way (recording) to end; (final status, path in task coordinates)."""
+        c = self.client
         end = c.wait_state(("holding", "stopped", "fault"), timeout)
         path = c.stop_recording()
         assert end is not None, self.logs()
@@ -177,10 +182,7 @@ def test_an_obstacle_published_mid_motion_is_avoided(rig):
     for _ in range(3):
         c.publish_obstacles([det])
         time.sleep(0.05)
-    end = c.wait_state(("holding", "stopped", "fault"), 20)
-    path = to_plane(c.stop_recording(), ORIGIN)
-    assert end is not None, rig.logs()
-    raise_if_starved(end)
+    end, path = rig.finish()
     assert end["state"] == "holding", (end, rig.logs())
     assert np.linalg.norm(path[-1] - goal) < 0.002
     clearance = float(np.min(np.linalg.norm(path - cat, axis=1)))
