@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bisect
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -340,3 +341,26 @@ def wait_for(predicate, timeout: float = 5.0) -> bool:
             return True
         time.sleep(0.005)
     return predicate()
+
+
+class WobblingArm(IdealArm):
+    """An :class:`IdealArm` whose measured position wobbles by ``amplitude`` m at ``hz`` (a loose joint)."""
+
+    def __init__(self, start, amplitude: float = 0.002, hz: float = 2.0):
+        super().__init__(start)
+        self.amplitude, self.hz = amplitude, hz
+
+    def at(self, t: float) -> np.ndarray:
+        return super().at(t) + np.array([self.amplitude * np.sin(2 * np.pi * self.hz * t), 0.0, 0.0])
+
+
+def test_an_arm_that_never_comes_to_rest_at_the_goal_stops_with_the_failed_test_named(planar_model_dir):
+    loop = Loop(planar_model_dir, [0.0, 0.0], settle_timeout=1.0)
+    loop.arm = WobblingArm(loop.arm.at(loop.t))
+    loop.send_goal([0.1, 0.08])
+    loop.run(15.0, loop.until_state(HOLDING, STOPPED))
+    assert loop.ctl.state == STOPPED, loop.ctl.reason
+    m = re.fullmatch(r"did not settle at the goal within 1\.0 s after the nominal motion: ([0-9.]+) mm away "
+                     r"\(command ([0-9.]+) mm away, plan speed ([0-9.]+) mm/s\)", loop.ctl.reason)
+    assert m is not None, loop.ctl.reason
+    assert float(m[2]) > 1.0 or float(m[3]) > 2.0  # one of the arrival tests failed, and it says which

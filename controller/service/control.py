@@ -592,8 +592,11 @@ class Controller:
                                "tracking there (the goal is within an obstacle's reach)")
                     return None
                 if mo.progress > mo.duration + self.settings.settle_timeout:
+                    # the command's distance and the plan's speed say which arrival test failed
+                    speed = float(np.linalg.norm(v_now))
                     self._stop(f"did not settle at the goal within {self.settings.settle_timeout:.1f} s "
-                               f"after the nominal motion: {1000 * err_m:.1f} mm away")
+                               f"after the nominal motion: {1000 * err_m:.1f} mm away (command "
+                               f"{1000 * err_c:.1f} mm away, plan speed {1000 * speed:.1f} mm/s)")
                     return None
         rp, rv = reference_at(mo.nominal.x, mo.nominal.v, dt, mo.progress, H)
         obstacles = self.tracker.obstacle_set(rp if predicted is None else predicted)
