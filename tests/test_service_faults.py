@@ -181,17 +181,25 @@ def test_with_adapt_lag_a_slow_link_is_measured_and_goals_are_reached(planar_mod
         r.ready_at(start)
         r.proxy.set(MEASURED_CP, delay=0.08)
         settle(0.5)
-        ends = []
-        for target in (goal, start, goal):
+        # a motion may stop on the tracking error before its first fit is accepted (the first 0.2 s
+        # of measurements are needed); from the first accepted fit on, every motion must reach
+        ends, measured_at = [], None
+        for k in range(6):
+            target = goal if k % 2 == 0 else start
+            if measured_at is None and c.fresh_status()["servo_lag"]["accepted"] > 0:
+                measured_at = k
+            if measured_at is not None and k >= measured_at + 2:
+                break
+            r.ready_at(to_plane(c.position()[None], ORIGIN)[0])  # a stopped motion leaves the arm anywhere
             end, path = r.go(target)
-            ends.append((end["state"], end["reason"], np.linalg.norm(path[-1] - target)))
+            ends.append((end["state"], end["reason"], float(np.linalg.norm(path[-1] - target))))
         lag = c.fresh_status()["servo_lag"]
     finally:
         r.stop()
-    assert lag["adapt"] is True and lag["accepted"] > 0, lag
+    assert lag["adapt"] is True and measured_at is not None and measured_at <= 2, (lag, ends)
     assert lag["in_use_ms"] == pytest.approx(83.0, abs=6.0), lag
-    assert [e[0] for e in ends[1:]] == ["holding", "holding"], ends  # the first may stop before a fit
-    assert all(e[2] < 0.002 for e in ends[1:]), ends
+    after = ends[measured_at:]
+    assert len(after) == 2 and all(e[0] == "holding" and e[2] < 0.002 for e in after), ends
 
 
 @RERUN_ON_STALL

@@ -109,7 +109,7 @@ class LagTracker:
     """
 
     def __init__(self, max_lag: float = 0.1, step: float = 0.001, window: int = 100, every: int = 25,
-                 min_travel: float = 0.004, max_rms: float = 0.0003, max_sigma: float = 0.001,
+                 min_travel: float = 0.002, max_rms: float = 0.0003, max_sigma: float = 0.001,
                  tick: float = 0.002, keep: int = 5):
         if not (max_lag > 0 and 0 < step <= max_lag and window >= 10 and every >= 1 and keep >= 1):
             raise ValueError(f"LagTracker: expected max_lag > 0, 0 < step <= max_lag, window >= 10, every >= 1, "
