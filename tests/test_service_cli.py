@@ -20,6 +20,20 @@ def test_run_with_a_bad_option_value_names_the_option(tmp_path, capsys):
     assert "--plane-origin" in capsys.readouterr().err
 
 
+def test_the_lag_options_reach_the_settings_and_bad_ones_name_the_option(tmp_path, capsys):
+    from wary.controller.cli import build_parser
+    from wary.controller.commands.run import settings_from_args
+
+    args = build_parser().parse_args(["run", "--model", str(tmp_path), "--adapt-lag", "--max-servo-lag", "0.2",
+                                      "--servo-lag", "0.01"])
+    s = settings_from_args(args)
+    assert (s.adapt_lag, s.max_servo_lag, s.servo_lag) == (True, 0.2, 0.01)
+    s = settings_from_args(build_parser().parse_args(["run", "--model", str(tmp_path)]))
+    assert (s.adapt_lag, s.max_servo_lag, s.servo_lag) == (False, 0.1, 0.003)
+    assert main(["run", "--model", str(tmp_path), "--max-servo-lag", "0"]) == 2
+    assert "--max-servo-lag: Input should be greater than 0" in capsys.readouterr().err
+
+
 def test_demo_with_a_missing_scene_says_so(tmp_path, capsys):
     assert main(["demo", "--scene", str(tmp_path / "none.yaml"), "--model", str(tmp_path)]) == 2
     assert "the scene file is missing" in capsys.readouterr().err
