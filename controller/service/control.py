@@ -19,7 +19,8 @@ in the path frame).
 **Each tick** (one per ``measured_cp`` arrival, at most ``rate`` per second; see :mod:`.node`):
 
 1. the state estimate (:mod:`.estimator`): the previous plan at the current time, corrected by
-   the latest measurement (only when it is new), servo-lag compensated. A stream with no tick for
+   the latest measurement (only when it is new), servo-lag compensated (the lag is measured on
+   every motion, :mod:`.lag`, and used with ``adapt_lag``). A stream with no tick for
    5 periods (the process was not scheduled) restarts from rest at the measured position: the arm
    has held at the last setpoint meanwhile, so the plan's velocity is no longer its own;
 2. the reference window at the current *progress* time (a time-indexed nominal, so progress is not
