@@ -281,3 +281,43 @@ def test_killing_the_simulator_stops_streaming_within_100_ms_and_a_restart_works
     end, path = rig.go(goal)
     assert end["state"] == "holding", (end, rig.logs())
     assert np.linalg.norm(path[-1] - goal) < 0.002
+
+
+# ------------------------------------------------------------------------- wary goal / wary status
+
+
+def wary_cli(rig, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    """Run ``wary ARGS --connect <sim> --connect <controller>`` as its own process."""
+    eps = ["--connect", loopback(rig.sim_port), "--connect", loopback(rig.ctl_port)]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    return subprocess.run([sys.executable, "-m", "wary", *args, *eps], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@RERUN_ON_STALL
+def test_wary_goal_waits_for_the_arrival_and_wary_status_reports_it(rig):
+    rig.client.publish_obstacles([])
+    rig.ready_at([0.02, 0.02])
+    goal = to_base(np.array([0.09, 0.07]), ORIGIN)[0]
+    done = wary_cli(rig, "goal", *(f"{v:.6f}" for v in goal), "--wait", "--json", "--timeout", "30")
+    end = json.loads(done.stdout) if done.stdout.strip() else {}
+    if end:
+        raise_if_starved(end)
+    assert done.returncode == 0, (done.stdout, done.stderr, rig.logs())
+    assert end["state"] == "holding" and end["distance_to_goal_m"] < 0.002, end
+    assert np.allclose(end["goal"], goal, atol=1e-6)
+    line = wary_cli(rig, "status")
+    assert line.returncode == 0 and line.stdout.startswith("holding; to goal "), line
+    assert "servo lag 3.0 ms in use" in line.stdout and "loop " in line.stdout, line.stdout
+    doc = wary_cli(rig, "status", "--json")
+    assert doc.returncode == 0 and json.loads(doc.stdout)["state"] == "holding", doc
+
+
+def test_wary_goal_reports_a_rejected_goal_and_a_missing_controller(rig):
+    rig.ready_at([0.02, 0.02])
+    off_plane = to_base(np.array([0.09, 0.07]), ORIGIN)[0] + np.array([0.0, 0.0, 0.02])
+    done = wary_cli(rig, "goal", *(f"{v:.6f}" for v in off_plane), "--timeout", "20")
+    assert done.returncode == 1 and "goal rejected:" in done.stderr and "off the task plane" in done.stderr, done
+    alone = subprocess.run([sys.executable, "-m", "wary", "goal", "0", "0", "0", "--timeout", "1",
+                            "--connect", loopback(free_tcp_port())], capture_output=True, text=True, timeout=60)
+    assert alone.returncode == 1 and "no controller/status within 1 s" in alone.stderr, alone

@@ -36,16 +36,20 @@ class ControllerClient:
     ----------
     endpoints: Zenoh endpoints, e.g. the simulator's and the controller's listeners.
     arm: the arm's name. obstacles_key: where :meth:`publish_obstacles` publishes.
+    config_file: a Zenoh JSON5 configuration (e.g. ``deploy/zenoh/operator.json5``): its mode and
+        security settings are kept; without one the client is a peer.
+    namespace: the key prefix of a bridge or controller started with ``--namespace``.
     """
 
-    def __init__(self, endpoints: Sequence[str], arm: str = "PSM1", obstacles_key: str = keys.SCENE_OBSTACLES):
+    def __init__(self, endpoints: Sequence[str], arm: str = "PSM1", obstacles_key: str = keys.SCENE_OBSTACLES,
+                 config_file=None, namespace: str | None = None):
         import zenoh
 
-        from ..wire.session import zenoh_config
+        from ..wire.session import open_session
 
         self.arm = arm
         self.frame_id = f"{arm}_base"
-        self.session = zenoh.open(zenoh_config(connect=list(endpoints), mode="peer"))
+        self.session = open_session(list(endpoints), (), config_file, mode=None if config_file else "peer")
         self._lock = threading.Lock()
         self.poses: list[tuple[float, np.ndarray]] = []  # (arrival, position), while recording
         self.recording = False
@@ -59,7 +63,9 @@ class ControllerClient:
         self.servo_arrivals: list[float] = []  # arrival times of servo_cp, while recording
         self.last_servo: float | None = None
         self.n_servo = 0
-        k = keys.key
+        def k(a, topic):
+            return keys.key(a, topic, namespace=namespace)
+
         self._subs = [
             self.session.declare_subscriber(k(arm, keys.MEASURED_CP), self._on_pose),
             self.session.declare_subscriber(k(arm, keys.OPERATING_STATE), self._on_state),
