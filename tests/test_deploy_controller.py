@@ -4,13 +4,15 @@ certificate gets nothing through (no arm state, no goal, its servo_cp never reac
 
 Processes: ``wary router --config deploy/zenoh/router.json5``, ``wary sim --config sim.json5``,
 ``wary run --config controller.json5`` (all mutual TLS); the operator is an in-process session
-opened with ``operator.json5``.
+opened with ``operator.json5``, and ``wary goal --config operator.json5`` as its tool.
 """
 
 from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -113,10 +115,13 @@ def test_the_controller_identity_drives_the_arm_to_an_operators_goal(setup):
     move_to(setup, start)
     assert wait_until(lambda: controller_status(setup)["arm_problem"] == "", 10.0), controller_status(setup)
     before = servo_received(setup)
-    setup["session"].put(keys.key(None, keys.CONTROLLER_GOAL), pose(goal), **BLOCK)
-    assert wait_until(lambda: controller_status(setup)["state"] == "moving", 10.0), ctl.log_text()[-2000:]
-    assert wait_until(lambda: controller_status(setup)["state"] in ("holding", "stopped", "fault"), 30.0)
-    assert controller_status(setup)["state"] == "holding", controller_status(setup)
+    # the operator's tool: wary goal with the shipped operator configuration (mTLS, its certificate)
+    done = subprocess.run([sys.executable, "-m", "wary", "goal", *(f"{v:.6f}" for v in goal), "--wait", "--json",
+                           "--timeout", "60", "--config", str(DEPLOY / "operator.json5"), "--connect", setup["ep"]],
+                          cwd=setup["root"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, (done.stdout, done.stderr, ctl.log_text()[-2000:])
+    assert json.loads(done.stdout)["state"] == "holding", done.stdout
+    assert wait_until(lambda: controller_status(setup)["state"] == "holding", 5.0), controller_status(setup)
     assert np.linalg.norm(position(setup) - goal) < 2e-3, position(setup)
     assert servo_received(setup) > before
     ctl.cleanup()
