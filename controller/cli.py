@@ -11,7 +11,8 @@ from .errors import WaryError
 
 # Sub-command modules in wary.controller.commands, in the order `wary --help` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
-    "learn", "plan", "plot", "classes", "sim", "record", "run", "goal", "status", "demo", "sweep", "router", "certs",
+    "learn", "plan", "plot", "classes", "sim", "record", "run", "move", "goal", "status", "demo", "sweep",
+    "router", "certs",
 )
 
 

@@ -295,9 +295,13 @@ def wary_cli(rig, *args: str, timeout: float = 60.0) -> subprocess.CompletedProc
 
 
 @RERUN_ON_STALL
-def test_wary_goal_waits_for_the_arrival_and_wary_status_reports_it(rig):
+def test_wary_move_then_wary_goal_waits_for_the_arrival_and_wary_status_reports_it(rig):
     rig.client.publish_obstacles([])
-    rig.ready_at([0.02, 0.02])
+    start = to_base(np.array([0.02, 0.02]), ORIGIN)[0]
+    moved = wary_cli(rig, "move", *(f"{v:.6f}" for v in start), "--home", "--timeout", "30")
+    assert moved.returncode == 0 and moved.stdout.startswith("at ["), moved
+    assert np.linalg.norm(rig.client.position() - start) < 5e-4
+    assert wait_until(lambda: rig.client.status["arm_problem"] == "", 5), rig.client.status
     goal = to_base(np.array([0.09, 0.07]), ORIGIN)[0]
     done = wary_cli(rig, "goal", *(f"{v:.6f}" for v in goal), "--wait", "--json", "--timeout", "30")
     end = json.loads(done.stdout) if done.stdout.strip() else {}
@@ -318,6 +322,8 @@ def test_wary_goal_reports_a_rejected_goal_and_a_missing_controller(rig):
     off_plane = to_base(np.array([0.09, 0.07]), ORIGIN)[0] + np.array([0.0, 0.0, 0.02])
     done = wary_cli(rig, "goal", *(f"{v:.6f}" for v in off_plane), "--timeout", "20")
     assert done.returncode == 1 and "goal rejected:" in done.stderr and "off the task plane" in done.stderr, done
+    far = wary_cli(rig, "move", "0", "0", "0.5", "--timeout", "2")  # out of reach: the arm stops short
+    assert far.returncode == 1 and "not within 0.5 mm of the target after 2 s" in far.stderr, far
     alone = subprocess.run([sys.executable, "-m", "wary", "goal", "0", "0", "0", "--timeout", "1",
                             "--connect", loopback(free_tcp_port())], capture_output=True, text=True, timeout=60)
     assert alone.returncode == 1 and "no controller/status within 1 s" in alone.stderr, alone

@@ -1,0 +1,68 @@
+"""``wary move X Y Z``: move the arm with its own ``move_cp`` (not the learned controller), e.g. onto
+the task plane before a planar model's first goal.
+
+An operator's tool: with ``--home`` it first sends ``enable`` and ``home`` on
+``<arm>/state_command`` and waits for ENABLED, homed and not busy; then it sends ``move_cp`` to
+the position (m, ``<arm>_base``) and waits until ``measured_cp`` is within ``--tolerance`` and the
+arm is no longer busy. Exit 0 when there, 1 when the arm did not get there in ``--timeout`` s (or
+sent no ``measured_cp``), 2 on bad input. The dVRK's (or the simulator's) own trajectory
+generator makes the motion: it knows nothing of obstacles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from wary.controller.wire.session import add_network_arguments
+
+
+def add_parser(subparsers) -> None:
+    """Register ``wary move``."""
+    p = subparsers.add_parser(
+        "move",
+        help="move the arm with its own move_cp (e.g. onto the task plane), optionally enabling and homing it",
+        description=("Send <arm>/move_cp and wait until the arm is there. The arm's own trajectory "
+                     "generator moves it; obstacles are not avoided."),
+    )
+    for axis in ("x", "y", "z"):
+        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"target {axis} in <arm>_base, m")
+    p.add_argument("--home", action="store_true", help="enable and home the arm first")
+    p.add_argument("--tolerance", type=float, default=5e-4, metavar="M", help="arrival tolerance, m (default 0.0005)")
+    p.add_argument("--timeout", type=float, default=30.0, metavar="S", help="give up after S seconds (default 30)")
+    p.add_argument("--arm", default="PSM1", help="arm name (default PSM1)")
+    p.add_argument("--namespace", help="key prefix of a bridge started with --namespace")
+    add_network_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from wary.controller.errors import InputError
+    from wary.controller.service.client import ControllerClient, wait_until
+
+    target = [args.x, args.y, args.z]
+    if not all(math.isfinite(v) for v in target):
+        raise InputError(f"expected three finite coordinates in m, got {target}", field="X Y Z")
+    for name, value in (("--tolerance", args.tolerance), ("--timeout", args.timeout)):
+        if not value > 0:
+            raise InputError(f"expected a positive number, got {value}", field=name)
+    client = ControllerClient(args.connect, arm=args.arm, config_file=args.config, namespace=args.namespace)
+    try:
+        if not wait_until(lambda: client.pose is not None, min(args.timeout, 10.0)):
+            print(f"wary move: no {args.arm}/measured_cp: is the arm reachable "
+                  f"({', '.join(args.connect) or 'Zenoh defaults'})?", file=sys.stderr)
+            return 1
+        if args.home and not client.enable_and_home(args.timeout):
+            print(f"wary move: the arm did not report ENABLED and homed within {args.timeout:g} s "
+                  f"(last: {client.state})", file=sys.stderr)
+            return 1
+        if not client.move_to(target, args.tolerance, args.timeout):
+            here = [round(float(v), 4) for v in client.position()]
+            print(f"wary move: not within {1000 * args.tolerance:g} mm of the target after {args.timeout:g} s "
+                  f"(at {here}, arm {client.state})", file=sys.stderr)
+            return 1
+        print(f"at {[round(float(v), 4) for v in client.position()]} m")
+        return 0
+    finally:
+        client.close()
