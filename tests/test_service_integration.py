@@ -327,3 +327,6 @@ def test_wary_goal_reports_a_rejected_goal_and_a_missing_controller(rig):
     alone = subprocess.run([sys.executable, "-m", "wary", "goal", "0", "0", "0", "--timeout", "1",
                             "--connect", loopback(free_tcp_port())], capture_output=True, text=True, timeout=60)
     assert alone.returncode == 1 and "no controller/status within 1 s" in alone.stderr, alone
+    nobody = subprocess.run([sys.executable, "-m", "wary", "status", "--timeout", "1", "--connect",
+                             loopback(free_tcp_port())], capture_output=True, text=True, timeout=60)
+    assert nobody.returncode == 1 and "wary status: no controller/status within 1 s" in nobody.stderr, nobody

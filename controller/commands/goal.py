@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 
-from wary.controller.wire.session import add_network_arguments
+from .operator_args import add_client_arguments, add_target_arguments, open_client, target_from_args, where
 
 ENDS = ("holding", "stopped", "fault")
 
@@ -33,15 +32,12 @@ def add_parser(subparsers) -> None:
             "with --wait, reached); 1: rejected, stopped or no controller answered."
         ),
     )
-    for axis in ("x", "y", "z"):
-        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"goal {axis} in <arm>_base, m")
+    add_target_arguments(p, "goal")
     p.add_argument("--wait", action="store_true", help="follow the motion until it ends")
     p.add_argument("--timeout", type=float, default=30.0, metavar="S",
                    help="give up after S seconds (default 30; also the wait for a first status)")
     p.add_argument("--json", action="store_true", help="print the final controller/status as JSON")
-    p.add_argument("--arm", default="PSM1", help="arm name (default PSM1)")
-    p.add_argument("--namespace", help="key prefix of a controller started with --namespace")
-    add_network_arguments(p)
+    add_client_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -56,20 +52,18 @@ def _is_end(doc: dict) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     from wary.controller.errors import InputError
-    from wary.controller.service.client import ControllerClient, wait_until
+    from wary.controller.service.client import wait_until
     from wary.controller.service.status_text import status_line
 
     if args.timeout <= 0:
         raise InputError("expected a positive number of seconds", field="--timeout")
-    goal = [args.x, args.y, args.z]
-    if not all(math.isfinite(v) for v in goal):
-        raise InputError(f"expected three finite coordinates in m, got {goal}", field="X Y Z")
-    client = ControllerClient(args.connect, arm=args.arm, config_file=args.config, namespace=args.namespace)
+    goal = target_from_args(args)
+    client = open_client(args)
     try:
         t_end = time.monotonic() + args.timeout
         if not wait_until(lambda: client.status is not None, args.timeout):
             print(f"wary goal: no controller/status within {args.timeout:g} s: is wary run reachable "
-                  f"({', '.join(args.connect) or 'Zenoh defaults'})?", file=sys.stderr)
+                  f"({where(args)})?", file=sys.stderr)
             return 1
         before = client.status
         client.send_goal(goal)

@@ -12,10 +12,9 @@ generator makes the motion: it knows nothing of obstacles.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
-from wary.controller.wire.session import add_network_arguments
+from .operator_args import add_client_arguments, add_target_arguments, open_client, target_from_args, where
 
 
 def add_parser(subparsers) -> None:
@@ -26,32 +25,27 @@ def add_parser(subparsers) -> None:
         description=("Send <arm>/move_cp and wait until the arm is there. The arm's own trajectory "
                      "generator moves it; obstacles are not avoided."),
     )
-    for axis in ("x", "y", "z"):
-        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"target {axis} in <arm>_base, m")
+    add_target_arguments(p, "target")
     p.add_argument("--home", action="store_true", help="enable and home the arm first")
     p.add_argument("--tolerance", type=float, default=5e-4, metavar="M", help="arrival tolerance, m (default 0.0005)")
     p.add_argument("--timeout", type=float, default=30.0, metavar="S", help="give up after S seconds (default 30)")
-    p.add_argument("--arm", default="PSM1", help="arm name (default PSM1)")
-    p.add_argument("--namespace", help="key prefix of a bridge started with --namespace")
-    add_network_arguments(p)
+    add_client_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from wary.controller.errors import InputError
-    from wary.controller.service.client import ControllerClient, wait_until
+    from wary.controller.service.client import wait_until
 
-    target = [args.x, args.y, args.z]
-    if not all(math.isfinite(v) for v in target):
-        raise InputError(f"expected three finite coordinates in m, got {target}", field="X Y Z")
+    target = target_from_args(args)
     for name, value in (("--tolerance", args.tolerance), ("--timeout", args.timeout)):
         if not value > 0:
             raise InputError(f"expected a positive number, got {value}", field=name)
-    client = ControllerClient(args.connect, arm=args.arm, config_file=args.config, namespace=args.namespace)
+    client = open_client(args)
     try:
         if not wait_until(lambda: client.pose is not None, min(args.timeout, 10.0)):
             print(f"wary move: no {args.arm}/measured_cp: is the arm reachable "
-                  f"({', '.join(args.connect) or 'Zenoh defaults'})?", file=sys.stderr)
+                  f"({where(args)})?", file=sys.stderr)
             return 1
         if args.home and not client.enable_and_home(args.timeout):
             print(f"wary move: the arm did not report ENABLED and homed within {args.timeout:g} s "

@@ -14,7 +14,7 @@ import json
 import sys
 import time
 
-from wary.controller.wire.session import add_network_arguments
+from .operator_args import add_client_arguments, open_client, where
 
 
 def add_parser(subparsers) -> None:
@@ -28,21 +28,19 @@ def add_parser(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="the whole JSON object instead of one line")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S",
                    help="wait at most S seconds for the first status (default 10)")
-    p.add_argument("--arm", default="PSM1", help="arm name (default PSM1)")
-    p.add_argument("--namespace", help="key prefix of a controller started with --namespace")
-    add_network_arguments(p)
+    add_client_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.service.client import ControllerClient, wait_until
+    from wary.controller.service.client import wait_until
     from wary.controller.service.status_text import status_line
 
-    client = ControllerClient(args.connect, arm=args.arm, config_file=args.config, namespace=args.namespace)
+    client = open_client(args)
     try:
         if not wait_until(lambda: client.status is not None, args.timeout):
             print(f"wary status: no controller/status within {args.timeout:g} s: is wary run reachable "
-                  f"({', '.join(args.connect) or 'Zenoh defaults'})?", file=sys.stderr)
+                  f"({where(args)})?", file=sys.stderr)
             return 1
         last_seq, last_key = None, None
         while True:
