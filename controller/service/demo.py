@@ -61,11 +61,7 @@ class DemoOptions:
 
 
 def _fail(msg: str, *procs) -> DemoError:
-    logs = []
-    for p in procs:
-        text = p.log_text().strip()
-        if text:
-            logs.append(f"--- {' '.join(p.args[:1])} log (last lines) ---\n" + "\n".join(text.splitlines()[-15:]))
+    logs = [t for t in (p.log_tail() for p in procs) if t]
     return DemoError(msg + ("\n" + "\n".join(logs) if logs else ""))
 
 
@@ -148,11 +144,8 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
     finally:
         if client is not None:
             client.close()
-        ctl.stop()
-        sim.stop()
-    ctl_log = ctl.log_text()
-    ctl.cleanup()
-    sim.cleanup()
+        ctl_log = ctl.cleanup()
+        sim.cleanup()
     if end["state"] != "holding":
         raise DemoError(f"the controller stopped before the goal: {end['state']}: {end['reason']}\n{ctl_log[-2000:]}")
     path = to_plane(path3, origin)

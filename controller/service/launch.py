@@ -92,12 +92,21 @@ class WaryProcess:
         except OSError:
             return ""
 
-    def cleanup(self) -> None:
-        """Stop, close and delete the log file."""
+    def log_tail(self, lines: int = 15) -> str:
+        """The last ``lines`` lines of the log under a ``--- wary <command> log ---`` header ("" if empty)."""
+        text = self.log_text().strip()
+        if not text:
+            return ""
+        return f"--- wary {' '.join(self.args[:1])} log (last lines) ---\n" + "\n".join(text.splitlines()[-lines:])
+
+    def cleanup(self) -> str:
+        """Stop, close and delete the log file; returns what the process printed."""
         self.stop()
+        text = self.log_text()
         self._log.close()
         with contextlib.suppress(OSError):
             self.log_path.unlink()
+        return text
 
     def __enter__(self) -> WaryProcess:
         try:

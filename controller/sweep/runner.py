@@ -74,11 +74,7 @@ class SweepOptions:
 
 
 def _fail(msg: str, *procs) -> SweepError:
-    logs = []
-    for p in procs:
-        text = p.log_text().strip()
-        if text:
-            logs.append(f"--- wary {p.args[0]} log (last lines) ---\n" + "\n".join(text.splitlines()[-15:]))
+    logs = [t for t in (p.log_tail() for p in procs) if t]
     return SweepError(msg + ("\n" + "\n".join(logs) if logs else ""))
 
 
@@ -165,11 +161,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
     finally:
         if client is not None:
             client.close()
-        ctl.stop()
-        sim.stop()
-    ctl_log = ctl.log_text()
-    ctl.cleanup()
-    sim.cleanup()
+        ctl_log = ctl.cleanup()
+        sim.cleanup()
     summary = summarise(results)
     doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
            "scene": str(opts.scene), "seed": opts.seed, "jitter_m": opts.jitter}
