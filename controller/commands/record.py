@@ -12,12 +12,13 @@ from __future__ import annotations
 import argparse
 import logging
 import re
-import signal
 import threading
 import time
 from pathlib import Path
 
 from wary.controller.wire.session import add_network_arguments
+
+from .stop_signals import on_stop_signals
 
 log = logging.getLogger("wary.record")
 
@@ -147,57 +148,54 @@ def run(args: argparse.Namespace) -> int:
             dropped.bump("scene/obstacles")
 
     stop = threading.Event()
-    previous = {}
 
-    def _stop(signum, frame) -> None:
+    def _stop() -> None:
         if stop.is_set():
             log.warning("already stopping: writing the demonstration")
         stop.set()
 
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        previous[sig] = signal.signal(sig, _stop)
-    session = open_session(args.connect, args.listen, args.config)
-    try:
-        subs = [
-            session.declare_subscriber(cp_key, on_pose),
-            session.declare_subscriber(obstacles_key, on_obstacles),
-        ]
-        t_wait = time.monotonic()
-        while not first.is_set():
-            if stop.is_set():
-                raise InputError(
-                    f"interrupted before any measured_cp arrived on {cp_key}", field="measured_cp"
-                )
-            if time.monotonic() - t_wait > args.wait:
-                raise InputError(
-                    f"no measured_cp arrived on {cp_key} within {args.wait:g} s: is the arm "
-                    "(wary sim, or "
-                    "zenoh-bridge-ros2dds in front of a dVRK) running and reachable?",
-                    field="measured_cp",
-                )
-            time.sleep(0.02)
-        log.info(
-            "recording %s into %s (%s)",
-            cp_key,
-            out_dir / name,
-            f"{args.duration:g} s" if args.duration else "Ctrl-C to stop",
-        )
-        t_start = time.monotonic()
-        next_report = t_start + 1.0
-        while not stop.is_set():
-            now = time.monotonic()
-            if args.duration is not None and now - t_start >= args.duration:
-                break
-            if now >= next_report:
-                log.info("recording: %.1f s, %d samples", rec.duration, len(rec))
-                next_report = now + 1.0
-            time.sleep(0.02)
-        for sub in subs:
-            sub.undeclare()
-    finally:
-        session.close()
     # SIGINT/SIGTERM stay on the "finish up" handler while writing, so a second Ctrl-C cannot cut it
-    try:
+    with on_stop_signals(_stop):
+        session = open_session(args.connect, args.listen, args.config)
+        try:
+            subs = [
+                session.declare_subscriber(cp_key, on_pose),
+                session.declare_subscriber(obstacles_key, on_obstacles),
+            ]
+            t_wait = time.monotonic()
+            while not first.is_set():
+                if stop.is_set():
+                    raise InputError(
+                        f"interrupted before any measured_cp arrived on {cp_key}", field="measured_cp"
+                    )
+                if time.monotonic() - t_wait > args.wait:
+                    raise InputError(
+                        f"no measured_cp arrived on {cp_key} within {args.wait:g} s: is the arm "
+                        "(wary sim, or "
+                        "zenoh-bridge-ros2dds in front of a dVRK) running and reachable?",
+                        field="measured_cp",
+                    )
+                time.sleep(0.02)
+            log.info(
+                "recording %s into %s (%s)",
+                cp_key,
+                out_dir / name,
+                f"{args.duration:g} s" if args.duration else "Ctrl-C to stop",
+            )
+            t_start = time.monotonic()
+            next_report = t_start + 1.0
+            while not stop.is_set():
+                now = time.monotonic()
+                if args.duration is not None and now - t_start >= args.duration:
+                    break
+                if now >= next_report:
+                    log.info("recording: %.1f s, %d samples", rec.duration, len(rec))
+                    next_report = now + 1.0
+                time.sleep(0.02)
+            for sub in subs:
+                sub.undeclare()
+        finally:
+            session.close()
         demo = rec.demonstration(
             dims=dims, plane_origin=plane, rate=args.rate or None, trim=not args.no_trim
         )
@@ -207,9 +205,6 @@ def run(args: argparse.Namespace) -> int:
                 rec.obstacle_changes,
             )
         path = write_demonstration(out_dir, name, demo.t, demo.x, demo.obstacles, demo.frame)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     log.info(
         "wrote %s: %d samples over %.2f s, %d obstacles, %d-D (dropped %s, skipped %d)",
         path,

@@ -16,11 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import sys
 import threading
 
 from wary.controller.wire.session import add_network_arguments
+
+from .stop_signals import on_stop_signals
 
 log = logging.getLogger("wary.router")
 
@@ -66,14 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if args.config is None:
         config.insert_json5("adminspace", json.dumps({"enabled": True, "permissions": {"read": True, "write": False}}))
     stop = threading.Event()
-    previous = {}
-
-    def _stop(signum, frame) -> None:
-        stop.set()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        previous[sig] = signal.signal(sig, _stop)
-    try:
+    with on_stop_signals(stop.set):
         try:
             session = zenoh.open(config)
         except Exception as exc:
@@ -87,8 +81,5 @@ def run(args: argparse.Namespace) -> int:
                 pass
         finally:
             session.close()
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     print("wary router: stopped", file=sys.stderr, flush=True)
     return 0

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 
 from wary.controller.wire.session import add_network_arguments
+
+from .stop_signals import on_stop_signals
 
 
 def add_parser(sub) -> None:
@@ -93,17 +94,9 @@ def run(args: argparse.Namespace) -> int:
         why = make_realtime()
         if why:
             logging.getLogger("wary.service").warning("--realtime: staying at normal priority (%s)", why)
-    previous = {}
-
-    def _stop(signum, frame):
-        node.stop()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        previous[sig] = signal.signal(sig, _stop)
     try:
-        node.run(args.duration)
+        with on_stop_signals(node.stop):
+            node.run(args.duration)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         node.close()
     return 0

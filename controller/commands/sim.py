@@ -7,9 +7,10 @@ any arm, simulated or real, through the wire contract alone.
 from __future__ import annotations
 
 import argparse
-import signal
 
 from wary.controller.wire.session import add_network_arguments
+
+from .stop_signals import on_stop_signals
 
 
 def add_parser(subparsers) -> None:
@@ -77,17 +78,9 @@ def run(args: argparse.Namespace) -> int:
         duration=args.duration,
     )
     node = SimNode(cfg)
-    previous = {}
-
-    def _stop(signum, frame):
-        node.stop()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        previous[sig] = signal.signal(sig, _stop)
     try:
-        node.run()
+        with on_stop_signals(node.stop):
+            node.run()
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         node.close()
     return 0
