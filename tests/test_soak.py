@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from wary.controller.plane import DEFAULT_PLANE_ORIGIN, to_base, to_plane
-from wary.controller.service.client import ControllerClient, wait_until
+from wary.controller.service.client import ControllerClient, motion_ended, wait_until
 from wary.controller.service.launch import WaryProcess, free_tcp_port, loopback
 from wary.controller.wire import codec
 
@@ -142,13 +142,6 @@ class Scene:
         return np.clip(tool + 0.05, LOW, HIGH)
 
 
-def is_end(status: dict) -> bool:
-    """The controller is done with its goal: holding, a fault, or stopped for good (a protective
-    stop is a pause: it resumes by itself once the path is clear)."""
-    st = status["state"]
-    return st in ("holding", "fault") or (st == "stopped" and not status["reason"].startswith("protective stop"))
-
-
 def test_soak(planar_model_dir, capsys):
     rng = random.Random(SEED)
     scene = Scene(rng)
@@ -216,7 +209,7 @@ def test_soak(planar_model_dir, capsys):
                     next_change = time.monotonic() + rng.uniform(1.5, 4.0)
                 s = client.status
                 if s["seq"] > seq and s["goal"] is not None and np.allclose(s["goal"], g3, atol=1e-6) \
-                        and not s["planning"] and is_end(s):
+                        and not s["planning"] and motion_ended(s):
                     outcome = s
                     break
                 time.sleep(0.02)

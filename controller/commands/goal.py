@@ -18,8 +18,6 @@ import time
 
 from .operator_args import add_client_arguments, add_target_arguments, open_client, target_from_args, where
 
-ENDS = ("holding", "stopped", "fault")
-
 
 def add_parser(subparsers) -> None:
     """Register ``wary goal``."""
@@ -46,13 +44,9 @@ def _same_goal(doc: dict, goal) -> bool:
     return g is not None and all(abs(float(a) - float(b)) <= 1e-6 for a, b in zip(g, goal, strict=True))
 
 
-def _is_end(doc: dict) -> bool:
-    return doc["state"] in ENDS and not (doc["state"] == "stopped" and doc["reason"].startswith("protective stop"))
-
-
 def run(args: argparse.Namespace) -> int:
     from wary.controller.errors import InputError
-    from wary.controller.service.client import wait_until
+    from wary.controller.service.client import motion_ended, wait_until
     from wary.controller.service.status_text import status_line
 
     if args.timeout <= 0:
@@ -72,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
             s = client.status
             rejected = s["counts"]["rejected"] > before["counts"]["rejected"]
             return rejected or (s["seq"] > before["seq"] and _same_goal(s, goal)
-                                and (s["state"] == "moving" or (not s["planning"] and _is_end(s))))
+                                and (s["state"] == "moving" or (not s["planning"] and motion_ended(s))))
 
         if not wait_until(answered, max(0.0, t_end - time.monotonic())):
             print(f"wary goal: the controller did not take the goal within {args.timeout:g} s "
@@ -83,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"wary goal: {s['reason']}", file=sys.stderr)
             return 1
         if args.wait:
-            ok = wait_until(lambda: (not client.status["planning"]) and _is_end(client.status)
+            ok = wait_until(lambda: (not client.status["planning"]) and motion_ended(client.status)
                             and _same_goal(client.status, goal), max(0.0, t_end - time.monotonic()), 0.005)
             s = client.status
             if not ok:

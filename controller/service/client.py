@@ -29,6 +29,13 @@ def wait_until(predicate: Callable[[], bool], timeout: float, period: float = 0.
     return bool(predicate())
 
 
+def motion_ended(status: dict) -> bool:
+    """The controller is done with its goal: holding, a fault, or stopped for good (a protective
+    stop is a pause: the motion resumes by itself once the path is clear)."""
+    st = status["state"]
+    return st in ("holding", "fault") or (st == "stopped" and not status["reason"].startswith("protective stop"))
+
+
 class ControllerClient:
     """A peer connected to ``endpoints`` only (multicast scouting off).
 
