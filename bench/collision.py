@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 import trimesh
-from wary.controller.collision import CollisionWorld, ToolModel
-from wary.controller.features import NearestPoints
-from wary.controller.geometry import Shape
+from wary.controller.geometry.collision import CollisionWorld, ToolModel
+from wary.controller.geometry.features import NearestPoints
+from wary.controller.geometry.shapes import Shape
 
 H = 30
 REPEATS = 3000

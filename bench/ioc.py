@@ -20,12 +20,12 @@ import platform
 import time
 
 import numpy as np
-from wary.controller.demonstrations import Demonstration
+from wary.controller.formats.demonstrations import Demonstration
+from wary.controller.formats.scene import ObstacleSpec
 from wary.controller.ioc.fit import fit, fit_cmaes, grid_candidates
 from wary.controller.ioc.loss import loss
 from wary.controller.ioc.params import ParamLayout
-from wary.controller.learning import LearnOptions, demo_problem, learn_skill, settings_for
-from wary.controller.scene import ObstacleSpec
+from wary.controller.learning.pipeline import LearnOptions, demo_problem, learn_skill, settings_for
 from wary.sim.demonstrator import Demonstrator, paper_board, paper_responses
 
 TRAIN = [(0.30, 0.010), (0.36, -0.014), (0.42, 0.006), (0.48, -0.009), (0.54, 0.015), (0.60, -0.005),

@@ -31,12 +31,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-from wary.controller.plane import to_base
-from wary.controller.scene import load_scene
-from wary.controller.service.client import ControllerClient, wait_until
-from wary.controller.service.demo import APPROACH_HEIGHT, DEMO_PLANE_ORIGIN, examples_root
-from wary.controller.service.launch import WaryProcess, free_tcp_port, loopback
-from wary.controller.service.model_cache import cached_model
+from wary.controller.client.controller import ControllerClient, wait_until
+from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
+from wary.controller.formats.plane import to_base
+from wary.controller.formats.scene import load_scene
+from wary.controller.learning.cache import cached_model
+from wary.controller.tasks.demo import APPROACH_HEIGHT, DEMO_PLANE_ORIGIN, examples_root
 
 BUDGET = {"rate_hz": 500.0, "latency_p99_ms": 2.0, "gap_p99_ms": 3.0}
 

@@ -21,9 +21,11 @@ import numpy as np
 from wary.controller.mpc.ilqr import stage_cost
 from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.lbfgs import LBFGSSolver
-from wary.controller.mpc.problem import Limits, ObstacleSet, Weights
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
-from wary.controller.reward import KIND_GAUSSIAN
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.reward import KIND_GAUSSIAN
+from wary.controller.problem.weights import Weights
 
 H, DT, DIM = 30, 0.02, 3
 

@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0):
     """One trial; returns (final sim/objects report, controller state, reason, time s, tool path (n, 2))."""
-    from wary.controller.plane import plane_origin_of, to_base, to_plane
+    from wary.controller.formats.plane import plane_origin_of, to_base, to_plane
     from wary.controller.service.control import ArmSample, Controller, DetectionsSample, GoalSample, Inputs, PoseSample
     from wary.controller.service.settings import ServiceSettings
     from wary.controller.wire.codec import Detection
@@ -104,11 +104,11 @@ def main(argv=None) -> int:
     ap.add_argument("--plot-trial", type=int, nargs="*", default=[0])
     args = ap.parse_args(argv)
 
-    from wary.controller.demonstrations import load_demo_dir
-    from wary.controller.model_files import read_model
-    from wary.controller.plane import plane_origin_of
-    from wary.controller.scene import load_scene
-    from wary.controller.sweep.trials import demonstrated_places, sample_placements, score, summarise
+    from wary.controller.formats.demonstrations import load_demo_dir
+    from wary.controller.formats.plane import plane_origin_of
+    from wary.controller.formats.scene import load_scene
+    from wary.controller.model.files import read_model
+    from wary.controller.tasks.sweep.trials import demonstrated_places, sample_placements, score, summarise
     from wary.obstacle_classes.catalogue import load_catalogue
 
     scene = load_scene(args.scene)
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
                if scene.sweep.object_for(o.class_name) is not None]
     rng = np.random.default_rng(args.seed)
-    from wary.controller.plane import to_plane
+    from wary.controller.formats.plane import to_plane
 
     results = []
     t0 = time.perf_counter()
@@ -130,7 +130,7 @@ def main(argv=None) -> int:
                     tool_path=path)
         results.append(res)
         if args.plot and k in args.plot_trial:
-            from wary.controller.sweep.figure import plot_trial
+            from wary.controller.tasks.sweep.figure import plot_trial
 
             out = Path(args.plot.replace("%d", str(k)))
             plot_trial(out, scene, {"tool": path, "tracks": tracks, "placements": pl}, res, args.model)

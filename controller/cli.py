@@ -7,7 +7,7 @@ import importlib
 import logging
 import sys
 
-from .errors import WaryError
+from wary.controller.base.errors import WaryError
 
 # Sub-command modules in wary.controller.commands, in the order `wary --help` lists them.
 COMMAND_MODULES: tuple[str, ...] = (

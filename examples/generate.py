@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from wary.controller.demonstrations import write_demonstration
-from wary.controller.scene import ObstacleSpec
+from wary.controller.formats.demonstrations import write_demonstration
+from wary.controller.formats.scene import ObstacleSpec
 from wary.sim.demonstrator import Demonstrator, paper_board, paper_responses
 
 ROOT = Path(__file__).resolve().parent / "planar"

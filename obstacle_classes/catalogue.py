@@ -28,13 +28,22 @@ from pathlib import Path
 
 import numpy as np
 from pydantic import BaseModel
-from wary.controller.errors import InputError
-from wary.controller.geometry import Shape, embed
-from wary.controller.validation import read_yaml_mapping
-
-from .plugin import ObstacleClassPlugin, Term
-from .registry import REGISTRY, Registry
-from .schema import Box, Capsule, ClassDefinition, ClassSpec, Cylinder, Mesh, Sphere, load_definition, parse_definition
+from wary.controller.base.errors import InputError
+from wary.controller.base.validation import read_yaml_mapping
+from wary.controller.geometry.shapes import Shape, embed
+from wary.obstacle_classes.plugin import ObstacleClassPlugin, Term
+from wary.obstacle_classes.registry import REGISTRY, Registry
+from wary.obstacle_classes.schema import (
+    Box,
+    Capsule,
+    ClassDefinition,
+    ClassSpec,
+    Cylinder,
+    Mesh,
+    Sphere,
+    load_definition,
+    parse_definition,
+)
 
 log = logging.getLogger(__name__)
 

@@ -1,7 +1,7 @@
 """The reward-plugin interface and the built-in plugins (Gaussian, keep-out).
 
 A plugin supplies a pydantic schema for its parameters and turns validated parameters into a
-:class:`Term`: either one of the compiled kernels of :mod:`wary.controller.reward` (fast path,
+:class:`Term`: either one of the compiled kernels of :mod:`wary.controller.problem.reward` (fast path,
 evaluated inside the MPC iterations) or, for third-party plugins, a Python ``evaluate`` that
 returns value, gradient and PSD Hessian in the feature and is linearised once per control step.
 """
@@ -13,8 +13,8 @@ from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
-from wary.controller.checks import check_spd
-from wary.controller.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC, gaussian_term, keepout_term
+from wary.controller.base.checks import check_spd
+from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC, gaussian_term, keepout_term
 
 
 @dataclass(frozen=True)
@@ -23,12 +23,12 @@ class Term:
 
     Parameters
     ----------
-    kind: a ``KIND_*`` code of :mod:`wary.controller.reward`.
+    kind: a ``KIND_*`` code of :mod:`wary.controller.problem.reward`.
     weight: term weight. precision: (d, d), 1/m^2 (Gaussian). margin: m (keep-out).
     plugin: the plugin instance, for ``KIND_QUADRATIC`` terms evaluated in Python.
     params: the validated parameters, passed back to ``plugin.evaluate``.
     frame: "world" (precision in the arm's axes) or "path" (along/across the nominal path where
-        it passes the obstacle; see :mod:`wary.controller.path_frame`).
+        it passes the obstacle; see :mod:`wary.controller.problem.path_frame`).
     """
 
     kind: int
@@ -60,7 +60,7 @@ class ObstacleClassPlugin:
     Third-party plugins with their own reward implement ``evaluate`` and return
     ``Term(KIND_QUADRATIC, weight, zeros, plugin=self, params=params)`` from ``term``; the
     controller then fits a convex quadratic model of ``evaluate`` once per control step at the
-    previous plan (:mod:`wary.controller.obstacle_terms`). The feature is the vector from the
+    previous plan (:mod:`wary.controller.obstacles.terms`). The feature is the vector from the
     nearest point of the object's geometry to the tool (or from its centre, per the class YAML's
     ``feature`` key), in metres, 2-D or 3-D.
     """

@@ -18,10 +18,10 @@ import logging
 import re
 from typing import TYPE_CHECKING
 
-from wary.controller.errors import WaryError
+from wary.controller.base.errors import WaryError
 
 if TYPE_CHECKING:
-    from .plugin import ObstacleClassPlugin
+    from wary.obstacle_classes.plugin import ObstacleClassPlugin
 
 log = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ class Registry:
 
     def add(self, plugin_cls: type, origin: str = "built-in") -> type:
         """Register ``plugin_cls`` (a subclass of :class:`~.plugin.ObstacleClassPlugin`) under its name."""
-        from .plugin import ObstacleClassPlugin
+        from wary.obstacle_classes.plugin import ObstacleClassPlugin
 
         self._load_builtins()  # so that a plugin reusing a built-in name is a duplicate, never a silent override
         if not (isinstance(plugin_cls, type) and issubclass(plugin_cls, ObstacleClassPlugin)):
@@ -88,7 +88,7 @@ class Registry:
         if self._builtins_loaded or not self._builtins:
             return
         self._builtins_loaded = True
-        from .plugin import BUILTIN_PLUGINS
+        from wary.obstacle_classes.plugin import BUILTIN_PLUGINS
 
         for cls in BUILTIN_PLUGINS:
             self.add(cls)

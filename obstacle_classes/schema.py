@@ -26,14 +26,14 @@ its caps); a ``mesh`` file (any format trimesh reads; path relative to the YAML 
 nearest point of the geometry to the tool (so a clearance learned around a small object becomes a
 clearance from the surface of a large one); ``radial`` keeps that length but points away from the
 object's centre, like the paper's feature (so a flat face does not hold the tool head-on, see
-:func:`wary.controller.features.radial_anchors`); ``centre`` is the paper's ``x - O``.
+:func:`wary.controller.geometry.features.radial_anchors`); ``centre`` is the paper's ``x - O``.
 
 ``collision_check: false`` leaves the class's objects out of the controller's safety check (the
 FCL check of every planned horizon): they are objects the task is to touch, like the sweeping
 task's crumb that the brush pushes into the dust pan. Their reward term still applies.
 
 ``standoff`` (m, ``feature: centre`` or ``push``) centres the term that far *behind* the object
-along the nominal path (the path frame's first axis, :mod:`wary.controller.path_frame`): where a
+along the nominal path (the path frame's first axis, :mod:`wary.controller.problem.path_frame`): where a
 tool that pushes the object forward along the path sits. An attracting class with a standoff brings
 the tool to the object's back and then lets the nominal's progress push it, instead of pulling the
 tool through it (which would make the tool chase an object it pushes ahead of itself).
@@ -54,10 +54,9 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
-from wary.controller.errors import InputError
-from wary.controller.validation import is_file, read_yaml_mapping, resolve_relative, validate_model
-
-from .registry import REGISTRY, Registry, RegistryError, looks_like_import_path
+from wary.controller.base.errors import InputError
+from wary.controller.base.validation import is_file, read_yaml_mapping, resolve_relative, validate_model
+from wary.obstacle_classes.registry import REGISTRY, Registry, RegistryError, looks_like_import_path
 
 
 class Sphere(BaseModel):

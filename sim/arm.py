@@ -26,8 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from . import kinematics as kin
+from wary.sim import kinematics as kin
 
 DISABLED, ENABLED, PAUSED, FAULT = "DISABLED", "ENABLED", "PAUSED", "FAULT"
 COMMANDS = ("enable", "disable", "home", "unhome", "pause", "resume")

@@ -5,13 +5,13 @@
 
 The simulator listens on a free loopback TCP port; multicast scouting is off (explicit endpoint),
 so concurrent test runs do not see each other. Process handling (own process group, output to a
-temporary log file, SIGTERM then SIGKILL) is :class:`wary.controller.service.launch.WaryProcess`'s.
+temporary log file, SIGTERM then SIGKILL) is :class:`wary.controller.client.processes.WaryProcess`'s.
 """
 
 from __future__ import annotations
 
-from wary.controller.service.client import wait_until
-from wary.controller.service.launch import WaryProcess, free_tcp_port, kill_process_group, loopback
+from wary.controller.client.controller import wait_until
+from wary.controller.client.processes import WaryProcess, free_tcp_port, kill_process_group, loopback
 
 __all__ = ["SimProcess", "free_tcp_port", "kill_process_group", "wait_until"]
 

@@ -1,9 +1,9 @@
 """Where a scene's parts sit in the arm's base frame (pure numpy; PyBullet builds them in world.py).
 
-A scene (``controller/scene.py``) is 2-D or 3-D. The simulator is always 3-D and its world frame
+A scene (``controller/formats/scene.py``) is 2-D or 3-D. The simulator is always 3-D and its world frame
 is ``PSM1_base`` (origin at the RCM, the shaft pointing along -z at q = 0). A planar scene lies
 in the plane through ``plane_origin`` spanned by the base frame's x and y axes (see
-``controller/plane.py``): the 2-D point ``(x, y)`` is the 3-D point ``plane_origin + (x, y, 0)``,
+``controller/formats/plane.py``): the 2-D point ``(x, y)`` is the 3-D point ``plane_origin + (x, y, 0)``,
 by default ``(-0.05, -0.05, -0.15)`` m, 15 cm below the RCM, so that the 2-D square
 ``[-0.05, 0.15]^2`` m is inside the PSM's reach (at most 0.21 m from the RCM). 3-D scenes are
 already in ``PSM1_base``; their walls (2-D polylines) are placed with ``plane_origin`` the same
@@ -14,7 +14,7 @@ along each polyline segment. Obstacles are bodies centred at their position; the
 from a geometry hook (``geometry_for``), by default a sphere (see
 :func:`default_obstacle_geometry`).
 
-A scene with a ``sweep`` section (the sweeping task, :mod:`wary.controller.sweep_scene`) also gets
+A scene with a ``sweep`` section (the sweeping task, :mod:`wary.controller.tasks.sweep.scene`) also gets
 a brush on the tool and a dust pan, its table at ``sweep.table_below_plane``, and its loose objects
 standing on the table with their mass and friction (:mod:`.sweep`).
 """
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from wary.controller.plane import DEFAULT_PLANE_ORIGIN, plane_origin_of, to_base, to_plane
-from wary.controller.scene import ObstacleSpec, Scene
+from wary.controller.formats.plane import DEFAULT_PLANE_ORIGIN, plane_origin_of, to_base, to_plane
+from wary.controller.formats.scene import ObstacleSpec, Scene
 
 __all__ = [
     "DEFAULT_PLANE_ORIGIN",
@@ -281,7 +281,7 @@ def layout_scene(
     if scene is None:
         return SceneLayout(3, origin, table_body(origin))
     if scene.sweep is not None:
-        from .sweep import sweep_layout
+        from wary.sim.sweep import sweep_layout
 
         return sweep_layout(scene, origin, geometry_for)
     return SceneLayout(

@@ -41,16 +41,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from wary.controller.scene import Scene, load_scene
+from wary.controller.formats.scene import Scene, load_scene
 from wary.controller.wire import codec, keys
 from wary.controller.wire.counters import Counters
 from wary.controller.wire.errors import DecodeError
-
-from . import kinematics as kin
-from .arm import ArmBehaviour
-from .layout import GeometryHook, default_obstacle_geometry, layout_scene
-from .teleop import TELEOP_SPEED, KeyCodes, read_keys
-from .world import TIME_STEP, World
+from wary.sim import kinematics as kin
+from wary.sim.arm import ArmBehaviour
+from wary.sim.layout import GeometryHook, default_obstacle_geometry, layout_scene
+from wary.sim.teleop import TELEOP_SPEED, KeyCodes, read_keys
+from wary.sim.world import TIME_STEP, World
 
 log = logging.getLogger("wary.sim")
 
@@ -143,7 +142,7 @@ class SimNode:
         self._subs: list = []
         try:
             if config.gui:
-                from .viewer import Viewer
+                from wary.sim.viewer import Viewer
 
                 self.viewer = Viewer(self.layout, q0)
             self._open_wire()
@@ -249,7 +248,7 @@ class SimNode:
         return rig.loose if rig is not None else []
 
     def _on_place_objects(self, sample) -> None:
-        from .sweep import PlacementError, parse_placement
+        from wary.sim.sweep import PlacementError, parse_placement
 
         topic = keys.SIM_PLACE_OBJECTS
         self.received.bump(topic)

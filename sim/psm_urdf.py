@@ -16,8 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from .kinematics import JOINT_VELOCITY_LIMITS, PSM_DH, TOOLTIP_ROTATION, DHLink
+from wary.sim.kinematics import JOINT_VELOCITY_LIMITS, PSM_DH, TOOLTIP_ROTATION, DHLink
 
 SHAFT_RADIUS = 0.0042  # m, an 8.4 mm instrument
 SHAFT_LENGTH = PSM_DH[3].d  # m, from the tool's roll joint to the wrist-pitch axis

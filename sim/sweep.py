@@ -1,6 +1,6 @@
 """The sweeping task's scene in ``PSM1_base`` (pure numpy; PyBullet builds it in :mod:`.sweep_rig`).
 
-A scene with a ``sweep`` section (:mod:`wary.controller.sweep_scene`) is laid out as:
+A scene with a ``sweep`` section (:mod:`wary.controller.tasks.sweep.scene`) is laid out as:
 
 * the table, its top ``sweep.table_below_plane`` below the tool's plane;
 * the brush, a box hanging from the tool tip to ``brush.press`` below the table top;
@@ -42,11 +42,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from wary.controller.plane import to_base
-from wary.controller.scene import Scene
-from wary.controller.sweep_scene import IN_PAN_HEIGHT, BoxObject, PanSpec, SweepSetup
-
-from .layout import (
+from wary.controller.formats.plane import to_base
+from wary.controller.formats.scene import Scene
+from wary.controller.tasks.sweep.scene import IN_PAN_HEIGHT, BoxObject, PanSpec, SweepSetup
+from wary.sim.layout import (
     TABLE_SIZE,
     Box,
     BoxBody,

@@ -16,8 +16,7 @@ import math
 from collections import Counter
 
 import numpy as np
-
-from .sweep import PAN, Placement, in_pan, obstacle_id, pan_region
+from wary.sim.sweep import PAN, Placement, in_pan, obstacle_id, pan_region
 
 GRAVITY = 9.81  # m/s^2
 BRUSH_MAX_FORCE = 50.0  # N, the weld between the tool tip and the brush

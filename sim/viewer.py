@@ -14,16 +14,15 @@ import multiprocessing as mp
 import time
 
 import numpy as np
-from wary.controller.errors import InputError
-
-from .layout import SceneLayout
+from wary.controller.base.errors import InputError
+from wary.sim.layout import SceneLayout
 
 FRAME_PERIOD = 1.0 / 60.0  # s, the window's maximum frame rate
 STARTUP_TIMEOUT = 30.0  # s to open the window
 
 
 def _viewer_main(conn, layout: SceneLayout | None, q0: np.ndarray) -> None:  # pragma: no cover
-    from .world import World
+    from wary.sim.world import World
 
     try:
         world = World(layout, gui=True, q0=q0)

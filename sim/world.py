@@ -17,19 +17,8 @@ import math
 from importlib import resources
 
 import numpy as np
-
-from . import kinematics as kin
-from .layout import (
-    Box,
-    BoxBody,
-    Capsule,
-    Cylinder,
-    Geometry,
-    Mesh,
-    PlacedObstacle,
-    SceneLayout,
-    Sphere,
-)
+from wary.sim import kinematics as kin
+from wary.sim.layout import Box, BoxBody, Capsule, Cylinder, Geometry, Mesh, PlacedObstacle, SceneLayout, Sphere
 
 TIME_STEP = 1e-3  # s
 URDF_RESOURCE = ("urdf", "psm.urdf")
@@ -201,7 +190,7 @@ class World:
         self.fixture_bodies = [self._box(f, [0.35, 0.4, 0.45, 1.0]) for f in layout.fixtures]
         self.obstacle_bodies = [self._obstacle(ob) for ob in layout.obstacles]
         if layout.brush is not None or layout.fixtures or any(ob.mass > 0 for ob in layout.obstacles):
-            from .sweep_rig import SweepRig
+            from wary.sim.sweep_rig import SweepRig
 
             self.rig = SweepRig(self)
 

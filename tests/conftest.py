@@ -15,16 +15,15 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = ROOT / "examples" / "planar"
+from tests.support.paths import EXAMPLES, ROOT  # noqa: E402, F401
 
 
 @pytest.fixture(scope="session")
 def planar_model_dir(tmp_path_factory) -> Path:
     """The shipped planar demonstrations learned once per test session (about 30 s)."""
-    from wary.controller.demonstrations import load_demo_dir
-    from wary.controller.learning import learn
-    from wary.controller.model_files import write_model
+    from wary.controller.formats.demonstrations import load_demo_dir
+    from wary.controller.learning.pipeline import learn
+    from wary.controller.model.files import write_model
 
     out = tmp_path_factory.mktemp("planar_model")
     write_model(out, learn(load_demo_dir(EXAMPLES / "demos")))

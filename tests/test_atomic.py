@@ -1,4 +1,4 @@
-"""Atomic writes of files and whole model directories (controller/atomic.py, model_files.write_model)."""
+"""Atomic writes of files and whole model directories (controller/base/atomic.py, model_files.write_model)."""
 
 from __future__ import annotations
 
@@ -8,12 +8,12 @@ import sys
 
 import numpy as np
 import pytest
-from wary.controller.atomic import atomic_write_bytes, atomic_write_tree, default_file_mode
-from wary.controller.errors import InputError
-from wary.controller.ioc.params import ClassParams
-from wary.controller.model_files import check_model_target, read_model, write_model
+from wary.controller.base.atomic import atomic_write_bytes, atomic_write_tree, default_file_mode
+from wary.controller.base.errors import InputError
+from wary.controller.model.files import check_model_target, read_model, write_model
+from wary.controller.model.types import ClassParams
 
-from .conftest import EXAMPLES
+from tests.support.paths import EXAMPLES
 
 EXAMPLES = EXAMPLES / "demos"
 
@@ -52,8 +52,8 @@ def test_tree_removes_temporaries_of_dead_writers_only(tmp_path):
 @pytest.fixture(scope="module")
 def tiny_model():
     """A model learned from two shipped demonstrations with a short horizon (about a second)."""
-    from wary.controller.demonstrations import load_demonstration
-    from wary.controller.learning import LearnOptions, learn
+    from wary.controller.formats.demonstrations import load_demonstration
+    from wary.controller.learning.pipeline import LearnOptions, learn
 
     demos = [load_demonstration(EXAMPLES / f"{n}.yaml") for n in ("nominal_01", "cat_01")]
     return learn(demos, LearnOptions(denoise="mean", horizon=10))

@@ -7,8 +7,8 @@ import logging
 import numpy as np
 import pytest
 import yaml
-from wary.controller.errors import InputError
-from wary.controller.obstacle_terms import HorizonObstacles, SceneObstacle
+from wary.controller.base.errors import InputError
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
 from wary.obstacle_classes.catalogue import load_catalogue
 from wary.obstacle_classes.registry import Registry
 

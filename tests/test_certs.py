@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from cryptography import x509
-from wary.controller.certs import common_name
 from wary.controller.cli import main
+from wary.controller.wire.certs import common_name
 
 
 def load(path) -> x509.Certificate:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
-from wary.controller.errors import InputError
+from wary.controller.base.errors import InputError
 from wary.obstacle_classes.catalogue import BUILTIN_DIR
 from wary.obstacle_classes.registry import Registry
 from wary.obstacle_classes.schema import load_class_file, load_definition

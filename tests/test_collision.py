@@ -7,8 +7,8 @@ import numpy as np
 import trimesh
 from hypothesis import given
 from hypothesis import strategies as st
-from wary.controller.collision import CollisionWorld, ToolModel, fcl_geometry
-from wary.controller.geometry import Shape, embed
+from wary.controller.geometry.collision import CollisionWorld, ToolModel, fcl_geometry
+from wary.controller.geometry.shapes import Shape, embed
 
 coord = st.floats(-0.08, 0.08, allow_nan=False)
 size = st.floats(0.003, 0.03)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from wary.controller.demonstrations import load_demo_dir, load_demonstration, write_demonstration
-from wary.controller.errors import InputError
-from wary.controller.scene import ObstacleSpec, load_scene
+from wary.controller.base.errors import InputError
+from wary.controller.formats.demonstrations import load_demo_dir, load_demonstration, write_demonstration
+from wary.controller.formats.scene import ObstacleSpec, load_scene
 
 
 def _write(tmp_path, yaml_text: str, csv_text: str | None, name: str = "d"):

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import zenoh
 from wary.controller.wire import keys
 
-CONFIG = Path(__file__).resolve().parent.parent / "deploy" / "zenoh-bridge-dvrk.json5"
+from tests.support.paths import ROOT
+
+CONFIG = ROOT / "deploy" / "zenoh-bridge-dvrk.json5"
 
 
 def test_bridge_allow_lists_match_the_contract():

@@ -8,7 +8,7 @@ import pytest
 import zenoh
 from wary.controller.wire import keys
 
-from .deploy_harness import DEPLOY, ROOT
+from tests.support.deploy_harness import DEPLOY, ROOT
 
 ROUTERS = ("router.json5", "router-usrpwd.json5")
 CLIENTS = ("controller.json5", "sim.json5", "operator.json5")

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from wary.controller.cli import COMMAND_MODULES, build_parser
 
-from .deploy_harness import DEPLOY, ROOT
+from tests.support.deploy_harness import DEPLOY, ROOT
 
 UNITS = sorted((ROOT / "deploy" / "systemd").glob("*.service"))
 EXPECTED = {"wary-router.service": "router", "wary-sim.service": "sim", "wary-controller.service": "run"}

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from wary.controller.demonstrations import load_demo_dir, load_demonstration
-from wary.controller.model_files import read_model
-from wary.controller.planning import catalogue_for, plan
-from wary.controller.scene import load_scene
+from wary.controller.formats.demonstrations import load_demo_dir, load_demonstration
+from wary.controller.formats.scene import load_scene
+from wary.controller.model.files import read_model
+from wary.controller.planning.plan import catalogue_for, plan
 from wary.controller.skill import grid_tune, rms_distance, rollout_steering
 
-from .conftest import EXAMPLES
+from tests.support.paths import EXAMPLES
 
 HELDOUT = sorted(p.stem for p in (EXAMPLES / "heldout" / "scenes").glob("*.yaml"))
 

@@ -7,9 +7,9 @@ import numpy as np
 import trimesh
 from hypothesis import given
 from hypothesis import strategies as st
-from wary.controller.collision import fcl_geometry
-from wary.controller.features import NearestPoints, anchors_from_nearest, radial_anchors
-from wary.controller.geometry import Shape
+from wary.controller.geometry.collision import fcl_geometry
+from wary.controller.geometry.features import NearestPoints, anchors_from_nearest, radial_anchors
+from wary.controller.geometry.shapes import Shape
 
 coord = st.floats(-0.1, 0.1, allow_nan=False)
 point = st.tuples(coord, coord, coord).map(np.array)

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from wary.controller.wire import codec
 from wary.controller.wire.errors import DecodeError
 
-from .fuzzing import fuzz_settings, mutated_bytes
+from tests.support.fuzzing import fuzz_settings, mutated_bytes
 
 DECODERS = (
     codec.decode_pose_stamped,

@@ -15,18 +15,18 @@ import pytest
 import yaml
 from hypothesis import given
 from hypothesis import strategies as st
-from wary.controller.demonstrations import load_demonstration, read_trajectory_csv
-from wary.controller.errors import InputError, WaryError
-from wary.controller.model_files import file_stem_problem, read_model, write_model
-from wary.controller.scene import load_scene
+from wary.controller.base.errors import InputError, WaryError
+from wary.controller.formats.demonstrations import load_demonstration, read_trajectory_csv
+from wary.controller.formats.scene import load_scene
+from wary.controller.model.files import file_stem_problem, read_model, write_model
 from wary.obstacle_classes.catalogue import load_catalogue
 from wary.obstacle_classes.schema import load_definition
 
-from .conftest import EXAMPLES
-from .fuzzing import NASTY_STRINGS, fuzz_settings, mutated_bytes, mutated_document, values
+from tests.support.fuzzing import NASTY_STRINGS, fuzz_settings, mutated_bytes, mutated_document, values
+from tests.support.paths import EXAMPLES, ROOT
 
 DEMOS = EXAMPLES / "demos"
-BUILTIN = Path(__file__).resolve().parents[1] / "obstacle_classes" / "builtin"
+BUILTIN = ROOT / "obstacle_classes" / "builtin"
 FUZZ = fuzz_settings(150)
 
 SCENE = {
@@ -135,8 +135,8 @@ def test_class_loader(workdir, doc, mesh):
 @pytest.fixture(scope="module")
 def model_docs(tmp_path_factory):
     """skill.yaml and cat.yaml of a small learned model (as dicts)."""
-    from wary.controller.demonstrations import load_demonstration as load
-    from wary.controller.learning import LearnOptions, learn
+    from wary.controller.formats.demonstrations import load_demonstration as load
+    from wary.controller.learning.pipeline import LearnOptions, learn
 
     out = tmp_path_factory.mktemp("fuzz_model")
     demos = [load(DEMOS / f"{n}.yaml") for n in ("nominal_01", "cat_01")]

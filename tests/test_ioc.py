@@ -9,10 +9,11 @@ from hypothesis.extra.numpy import arrays
 from scipy.ndimage import gaussian_filter1d
 from wary.controller.ioc.arclength import resample_with_jacobian
 from wary.controller.ioc.fit import fit
-from wary.controller.ioc.loss import ControllerSettings, DemoProblem, loss, residuals, simulate
-from wary.controller.ioc.params import ClassParams, ParamLayout
-from wary.controller.mpc.problem import Limits
-from wary.controller.path_frame import path_frames
+from wary.controller.ioc.loss import DemoProblem, loss, residuals, simulate
+from wary.controller.ioc.params import ParamLayout
+from wary.controller.model.types import ClassParams, ControllerSettings
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.path_frame import path_frames
 
 theta_el = st.floats(-3, 3, allow_nan=False)
 

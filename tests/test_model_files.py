@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from wary.controller.errors import InputError
-from wary.controller.model_files import read_model, write_model
+from wary.controller.base.errors import InputError
+from wary.controller.model.files import read_model, write_model
 
 
 def test_round_trip(planar_model_dir, tmp_path):

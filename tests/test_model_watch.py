@@ -6,8 +6,8 @@ import dataclasses
 import shutil
 
 import pytest
-from wary.controller.errors import InputError
-from wary.controller.model_files import read_model, write_model
+from wary.controller.base.errors import InputError
+from wary.controller.model.files import read_model, write_model
 from wary.controller.service.model_watch import (
     INVALID,
     LOADED,

@@ -9,9 +9,11 @@ from hypothesis import strategies as st
 from wary.controller.mpc import closed_loop as cl
 from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.lbfgs import LBFGSSolver
-from wary.controller.mpc.problem import Limits, ObstacleSet, Weights
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
-from wary.controller.reward import KIND_GAUSSIAN, KIND_KEEPOUT
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT
+from wary.controller.problem.weights import Weights
 
 H, DT = 30, 0.02
 

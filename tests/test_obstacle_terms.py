@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 import yaml
-from wary.controller.geometry import embed
-from wary.controller.obstacle_terms import HorizonObstacles, SceneObstacle, predicted_from_plan, psd_project
-from wary.controller.reward import KIND_GAUSSIAN
+from wary.controller.geometry.shapes import embed
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle, predicted_from_plan, psd_project
+from wary.controller.problem.reward import KIND_GAUSSIAN
 from wary.obstacle_classes.catalogue import load_catalogue
 from wary.obstacle_classes.registry import Registry
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from wary.controller.demonstrations import load_demo_dir, write_demonstration
-from wary.controller.errors import InputError
-from wary.controller.recording import Recording, thin, trim_still
+from wary.controller.base.errors import InputError
+from wary.controller.formats.demonstrations import load_demo_dir, write_demonstration
+from wary.controller.formats.recording import Recording, thin, trim_still
 from wary.controller.wire import codec
 
 

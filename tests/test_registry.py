@@ -7,14 +7,16 @@ import pytest
 from pydantic import BaseModel
 from wary.controller.mpc.closed_loop import run
 from wary.controller.mpc.ilqr_solver import ILQRSolver
-from wary.controller.mpc.problem import Limits, ObstacleSet, Weights
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
-from wary.controller.obstacle_terms import HorizonObstacles, SceneObstacle
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.weights import Weights
 from wary.obstacle_classes.catalogue import load_catalogue
 from wary.obstacle_classes.plugin import GaussianPlugin, ObstacleClassPlugin
 from wary.obstacle_classes.registry import Registry, RegistryError
 
-from .plugin_dist import make_distribution
+from tests.support.plugin_dist import make_distribution
 
 GROUP = "wary.obstacle_classes"
 

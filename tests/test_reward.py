@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from wary.controller.reward import (
+from wary.controller.problem.reward import (
     KIND_GAUSSIAN,
     KIND_KEEPOUT,
     gaussian_grad_param_derivative,

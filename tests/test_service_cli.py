@@ -40,7 +40,7 @@ def test_demo_with_a_missing_scene_says_so(tmp_path, capsys):
 
 
 def test_the_simulator_counts_contacts_with_obstacles():
-    from wary.controller.scene import Scene
+    from wary.controller.formats.scene import Scene
     from wary.sim import kinematics as kin
     from wary.sim.layout import layout_scene
     from wary.sim.world import World

@@ -21,7 +21,7 @@ from wary.controller.service.control import (
     nominal_duration,
 )
 
-from .test_service_control import SCENES, Loop, scene_detections
+from tests.support.control_loop import SCENES, Loop, scene_detections
 
 
 class FaultLoop(Loop):
@@ -126,7 +126,7 @@ def test_a_new_model_is_installed_at_the_next_goal_never_mid_motion(planar_model
 
 
 def test_a_new_model_takes_the_current_obstacles(planar_model_dir):
-    from wary.controller.scene import load_scene
+    from wary.controller.formats.scene import load_scene
 
     cat_chair = load_scene(SCENES / "cat_chair.yaml")
     loop = FaultLoop(planar_model_dir, cat_chair.start)

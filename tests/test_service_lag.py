@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from wary.controller.service.control import HOLDING, STOPPED
 from wary.controller.service.lag import LagTracker, fit_lag
 
-from .test_service_control import Loop
+from tests.support.control_loop import Loop
 
 TICK = 0.002
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from wary.controller.errors import InputError
-from wary.controller.mpc.problem import Limits
+from wary.controller.base.errors import InputError
 from wary.controller.mpc.receding import reference_window, shift_warm_start
+from wary.controller.problem.limits import Limits
 from wary.controller.service.estimator import StateEstimator
 from wary.controller.service.figures import BIN, Histogram, LoopFigures
 from wary.controller.service.frames import TaskFrame
@@ -164,8 +164,8 @@ def test_task_frame_round_trip_and_plane_distance():
 
 
 def test_settings_reject_unknown_keys_and_bad_values_naming_the_option():
+    from wary.controller.base.validation import validate_model
     from wary.controller.commands.run import settings_from_args
-    from wary.controller.validation import validate_model
 
     with pytest.raises(InputError, match="speed: unknown key"):
         validate_model(ServiceSettings, {"speed": 3})

@@ -6,10 +6,10 @@ import bisect
 
 import numpy as np
 import pytest
-from wary.controller.ioc.loss import ControllerSettings
-from wary.controller.model_files import Model, read_model, write_model
-from wary.controller.mpc.problem import Limits
-from wary.controller.obstacle_terms import HorizonObstacles, SceneObstacle
+from wary.controller.model.files import read_model, write_model
+from wary.controller.model.types import ControllerSettings, Model
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
+from wary.controller.problem.limits import Limits
 from wary.controller.service.control import (
     HOLDING,
     STOPPED,

@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
-from wary.controller.features import NearestPoints
-from wary.controller.geometry import embed
+from wary.controller.geometry.features import NearestPoints
+from wary.controller.geometry.shapes import embed
 from wary.controller.mpc.closed_loop import run
 from wary.controller.mpc.ilqr_solver import ILQRSolver
-from wary.controller.mpc.problem import Limits, Weights
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
-from wary.controller.obstacle_terms import HorizonObstacles, SceneObstacle
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.weights import Weights
 from wary.obstacle_classes.catalogue import load_catalogue
 from wary.obstacle_classes.registry import Registry
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from wary.controller.errors import InputError
-from wary.controller.plane import DEFAULT_PLANE_ORIGIN, plane_origin_of, to_base, to_plane
-from wary.controller.scene import ObstacleSpec, Scene
+from wary.controller.base.errors import InputError
+from wary.controller.formats.plane import DEFAULT_PLANE_ORIGIN, plane_origin_of, to_base, to_plane
+from wary.controller.formats.scene import ObstacleSpec, Scene
 from wary.sim import kinematics as kin
 from wary.sim.layout import (
     TABLE_BELOW_PLANE,

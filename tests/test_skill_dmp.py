@@ -7,10 +7,11 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from wary.controller.errors import ArrayCheckError, InputError
-from wary.controller.skill.base import SkillModel, skill_from_dict
+from wary.controller.base.errors import ArrayCheckError, InputError
+from wary.controller.skill.base import SkillModel
 from wary.controller.skill.dmp import DMP
 from wary.controller.skill.frames import rotation_between, similarity_between
+from wary.controller.skill.kinds import skill_from_dict
 
 DURATION = 2.0
 DT = 0.01

@@ -7,9 +7,9 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from wary.controller.errors import InputError
-from wary.controller.skill.base import skill_from_dict
+from wary.controller.base.errors import InputError
 from wary.controller.skill.dsgmr import DSGMR
+from wary.controller.skill.kinds import skill_from_dict
 from wary.controller.skill.metrics import discrete_frechet, rms_distance
 
 DURATION = 2.0

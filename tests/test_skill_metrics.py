@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from wary.controller.errors import ArrayCheckError
+from wary.controller.base.errors import ArrayCheckError
 from wary.controller.skill.metrics import (
     arc_length_resample,
     discrete_frechet,

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from wary.controller.errors import ArrayCheckError
+from wary.controller.base.errors import ArrayCheckError
 from wary.controller.skill.metrics import rms_distance
 from wary.controller.skill.nlpca import PrincipalCurve, principal_curve, time_aligned_mean
 

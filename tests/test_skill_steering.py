@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from wary.controller.errors import ArrayCheckError
+from wary.controller.base.errors import ArrayCheckError
 from wary.controller.skill.dmp import DMP
 from wary.controller.skill.dsgmr import DSGMR
 from wary.controller.skill.steering import (

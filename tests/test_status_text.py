@@ -6,7 +6,7 @@ from wary.controller.service.control import HOLDING, MOVING, STOPPED
 from wary.controller.service.status_text import status_line
 from wary.controller.wire.codec import Detection
 
-from .test_service_control import Loop
+from tests.support.control_loop import Loop
 
 
 def test_the_line_names_the_state_goal_obstacles_and_lag_of_a_real_status(planar_model_dir):

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from wary.controller.collision import CollisionWorld
-from wary.controller.demonstrations import load_demo_dir
-from wary.controller.errors import InputError
-from wary.controller.geometry import Shape
-from wary.controller.learning import (
+from wary.controller.base.errors import InputError
+from wary.controller.formats.demonstrations import load_demo_dir
+from wary.controller.geometry.collision import CollisionWorld
+from wary.controller.geometry.shapes import Shape
+from wary.controller.learning.pipeline import (
     LearnOptions,
     catalogue_features,
     catalogue_standoffs,
@@ -19,13 +19,14 @@ from wary.controller.learning import (
     settings_for,
     with_standoffs,
 )
-from wary.controller.model_files import Model, class_document, read_model, write_model
-from wary.controller.obstacle_terms import HorizonObstacles, SceneObstacle
-from wary.controller.path_frame import path_frames
+from wary.controller.model.files import class_document, read_model, write_model
+from wary.controller.model.types import Model
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
+from wary.controller.problem.path_frame import path_frames
 from wary.obstacle_classes.catalogue import load_catalogue
 from wary.obstacle_classes.schema import parse_class
 
-from .conftest import EXAMPLES, ROOT
+from tests.support.paths import EXAMPLES, ROOT
 
 SWEEP_DEMOS = ROOT / "examples" / "sweep" / "demos"
 
@@ -48,7 +49,7 @@ def test_signs_are_inferred_from_the_demonstrations():
 
 
 def test_unknown_attract_class_is_an_error():
-    from wary.controller.learning import learn
+    from wary.controller.learning.pipeline import learn
 
     with pytest.raises(InputError, match="attract: no demonstration shows class 'sponge'"):
         learn(load_demo_dir(SWEEP_DEMOS), LearnOptions(attract=("sponge",)))
@@ -115,7 +116,7 @@ def test_standoff_schema_and_model_round_trip(tmp_path):
     spec, _ = parse_class({"name": "x", "plugin": "gaussian", "parameters": {"weight": -1.0, "covariance": [[1e-4, 0],
                            [0, 1e-4]]}, "standoff": 0.01, "feature": "centre", "collision_check": False})
     assert spec.standoff == 0.01 and not spec.collision_check
-    from wary.controller.ioc.params import ClassParams
+    from wary.controller.model.types import ClassParams
 
     doc = class_document("crumb", ClassParams(-5.0, np.eye(2) * 1e-4), 0.01, "push")
     assert doc["standoff"] == 0.01 and doc["feature"] == "push"
@@ -131,7 +132,7 @@ def test_standoff_schema_and_model_round_trip(tmp_path):
 
 def write_model_copy(tmp_path):
     """A tiny model with an attracting crumb (standoff) and a vase, written and read back."""
-    from wary.controller.ioc.params import ClassParams
+    from wary.controller.model.types import ClassParams
     from wary.controller.skill import DMP
 
     t = np.linspace(0, 1, 50)

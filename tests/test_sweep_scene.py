@@ -6,16 +6,16 @@ import json
 
 import numpy as np
 import pytest
-from wary.controller.errors import InputError
-from wary.controller.plane import to_base
-from wary.controller.scene import Scene, load_scene
-from wary.controller.sweep_scene import CRUMB, VASE, PanSpec
+from wary.controller.base.errors import InputError
+from wary.controller.formats.plane import to_base
+from wary.controller.formats.scene import Scene, load_scene
+from wary.controller.tasks.sweep.scene import CRUMB, VASE, PanSpec
 from wary.sim import kinematics as kin
 from wary.sim.layout import Box, Cylinder, layout_scene
 from wary.sim.sweep import PlacementError, in_pan, pan_region, parse_placement
 from wary.sim.world import World
 
-from .conftest import ROOT
+from tests.support.paths import ROOT
 
 SCENE_FILE = ROOT / "examples" / "sweep" / "scene.yaml"
 ORIGIN = (-0.065, 0.0, -0.15)

@@ -4,16 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from wary.controller.demonstrations import load_demo_dir
-from wary.controller.sweep.trials import (
-    ObjectPlacement,
-    demonstrated_places,
-    sample_placements,
-    score,
-    summarise,
-)
+from wary.controller.formats.demonstrations import load_demo_dir
+from wary.controller.tasks.sweep.trials import ObjectPlacement, demonstrated_places, sample_placements, score, summarise
 
-from .conftest import ROOT
+from tests.support.paths import ROOT
 
 DEMOS = ROOT / "examples" / "sweep" / "demos"
 OBJECTS = [("crumb_0", "crumb"), ("vase_1", "vase")]

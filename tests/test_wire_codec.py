@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from wary.controller.errors import InputError
+from wary.controller.base.errors import InputError
 from wary.controller.wire import codec, keys
 from wary.controller.wire.errors import DecodeError
 

@@ -1,4 +1,4 @@
-"""``wary certs DIR``: a development CA and one TLS certificate per identity (see ``controller/certs.py``)."""
+"""``wary certs DIR``: a development CA and one TLS certificate per identity (see ``controller/wire/certs.py``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import argparse
 
 def add_parser(subparsers) -> None:
     """Register ``wary certs``."""
-    from wary.controller.certs import DEFAULT_HOSTS, DEFAULT_NAMES
+    from wary.controller.wire.certs import DEFAULT_HOSTS, DEFAULT_NAMES
 
     p = subparsers.add_parser(
         "certs",
@@ -35,7 +35,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.certs import DEFAULT_HOSTS, DEFAULT_NAMES, make_dev_certs
+    from wary.controller.wire.certs import DEFAULT_HOSTS, DEFAULT_NAMES, make_dev_certs
 
     ids = make_dev_certs(
         args.directory,

@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..service.demo import DemoOptions, run_demo
+    from wary.controller.tasks.demo import DemoOptions, run_demo
 
     opts = DemoOptions(output=Path(args.output), gui=args.gui,
                        cache_root=None if args.cache_dir is None else Path(args.cache_dir),

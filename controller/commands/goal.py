@@ -16,7 +16,13 @@ import json
 import sys
 import time
 
-from .operator_args import add_client_arguments, add_target_arguments, open_client, target_from_args, where
+from wary.controller.commands.operator_args import (
+    add_client_arguments,
+    add_target_arguments,
+    open_client,
+    target_from_args,
+    where,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -45,8 +51,8 @@ def _same_goal(doc: dict, goal) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.errors import InputError
-    from wary.controller.service.client import motion_ended, wait_until
+    from wary.controller.base.errors import InputError
+    from wary.controller.client.controller import motion_ended, wait_until
     from wary.controller.service.status_text import status_line
 
     if args.timeout <= 0:

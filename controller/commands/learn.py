@@ -32,11 +32,10 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from ..demonstrations import load_demo_dir
-    from ..errors import InputError
-    from ..learning import LearnOptions, learn
-    from ..model_files import check_model_target, write_model
+    from wary.controller.base.errors import InputError
+    from wary.controller.formats.demonstrations import load_demo_dir
+    from wary.controller.learning.pipeline import LearnOptions, learn
+    from wary.controller.model.files import check_model_target, write_model
 
     if args.repel_all and args.attract:
         raise InputError("give --attract or --repel-all, not both", field="--attract")

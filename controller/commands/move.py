@@ -14,7 +14,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .operator_args import add_client_arguments, add_target_arguments, open_client, target_from_args, where
+from wary.controller.commands.operator_args import (
+    add_client_arguments,
+    add_target_arguments,
+    open_client,
+    target_from_args,
+    where,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -34,8 +40,8 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.errors import InputError
-    from wary.controller.service.client import wait_until
+    from wary.controller.base.errors import InputError
+    from wary.controller.client.controller import wait_until
 
     target = target_from_args(args)
     for name, value in (("--tolerance", args.tolerance), ("--timeout", args.timeout)):

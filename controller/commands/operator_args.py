@@ -17,7 +17,7 @@ def add_target_arguments(parser: argparse.ArgumentParser, what: str) -> None:
 
 def target_from_args(args: argparse.Namespace) -> list[float]:
     """The ``X Y Z`` given, checked finite (an InputError naming them otherwise)."""
-    from wary.controller.errors import InputError
+    from wary.controller.base.errors import InputError
 
     target = [args.x, args.y, args.z]
     if not all(math.isfinite(v) for v in target):
@@ -33,8 +33,8 @@ def add_client_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def open_client(args: argparse.Namespace):
-    """A :class:`~wary.controller.service.client.ControllerClient` from the options above."""
-    from wary.controller.service.client import ControllerClient
+    """A :class:`~wary.controller.client.controller.ControllerClient` from the options above."""
+    from wary.controller.client.controller import ControllerClient
 
     return ControllerClient(args.connect, arm=args.arm, config_file=args.config, namespace=args.namespace)
 

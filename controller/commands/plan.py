@@ -16,12 +16,11 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
-
-    from ..atomic import atomic_write_text
-    from ..demonstrations import HEADERS
-    from ..model_files import read_model
-    from ..planning import catalogue_for, plan
-    from ..scene import load_scene
+    from wary.controller.base.atomic import atomic_write_text
+    from wary.controller.formats.demonstrations import HEADERS
+    from wary.controller.formats.scene import load_scene
+    from wary.controller.model.files import read_model
+    from wary.controller.planning.plan import catalogue_for, plan
 
     model = read_model(args.model)
     scene = load_scene(args.scene)
@@ -36,8 +35,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{label}{as_cls}: minimum clearance {1000 * c:.1f} mm")
     print(f"goal error {1000 * result.goal_error:.2f} mm; wrote {args.output}")
     if args.plot:
-        from ..plotting import plot_scene
-        from .plot import scene_terms
+        from wary.controller.planning.field import scene_terms
+        from wary.controller.planning.figure import plot_scene
 
         plot_scene(args.plot, nominal=result.nominal.x, Q=np.diag(model.q), terms=scene_terms(model, scene, args.model,
                    result.nominal.x), obstacles=list(zip(result.labels, result.positions, strict=True)),

@@ -16,29 +16,17 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def scene_terms(model, scene, model_dir, nominal):
-    """(weight, world precision, position) of each scene obstacle's Gaussian term, for the field."""
-    from ..obstacle_terms import HorizonObstacles
-    from ..planning import catalogue_for, scene_obstacles
-
-    horizon = HorizonObstacles(scene_obstacles(scene), catalogue_for(model_dir), model.dim, model.settings.horizon)
-    horizon.orient(nominal)
-    anchors = horizon.centre_anchors()  # a class with a standoff is centred behind its object
-    return [(w, P, a if f in ("centre", "push") else o.position) for w, P, o, a, f in
-            zip(horizon.weight, horizon.precision, horizon.obstacles, anchors, horizon.feature, strict=True)]
-
-
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import numpy as np
-
-    from ..demonstrations import load_demonstration, read_trajectory_csv
-    from ..errors import InputError
-    from ..model_files import read_model
-    from ..planning import catalogue_for, plan
-    from ..plotting import plot_scene
-    from ..scene import Scene, load_scene
+    from wary.controller.base.errors import InputError
+    from wary.controller.formats.demonstrations import load_demonstration, read_trajectory_csv
+    from wary.controller.formats.scene import Scene, load_scene
+    from wary.controller.model.files import read_model
+    from wary.controller.planning.field import scene_terms
+    from wary.controller.planning.figure import plot_scene
+    from wary.controller.planning.plan import catalogue_for, plan
 
     model = read_model(args.model)
     demos = [load_demonstration(p) for p in args.demos]

@@ -16,9 +16,8 @@ import threading
 import time
 from pathlib import Path
 
+from wary.controller.commands.stop_signals import on_stop_signals
 from wary.controller.wire.session import add_network_arguments
-
-from .stop_signals import on_stop_signals
 
 log = logging.getLogger("wary.record")
 
@@ -94,11 +93,11 @@ def next_free_name(directory: Path, prefix: str = "demo_") -> str:
 def run(args: argparse.Namespace) -> int:
     """Record one demonstration; returns 0 once it is written."""
     import numpy as np
-    from wary.controller.demonstrations import write_demonstration
-    from wary.controller.errors import InputError
-    from wary.controller.plane import plane_origin_of
-    from wary.controller.recording import Recording
-    from wary.controller.scene import load_scene
+    from wary.controller.base.errors import InputError
+    from wary.controller.formats.demonstrations import write_demonstration
+    from wary.controller.formats.plane import plane_origin_of
+    from wary.controller.formats.recording import Recording
+    from wary.controller.formats.scene import load_scene
     from wary.controller.wire import codec, keys
     from wary.controller.wire.counters import Counters
     from wary.controller.wire.errors import DecodeError

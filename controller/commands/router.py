@@ -19,9 +19,8 @@ import logging
 import sys
 import threading
 
+from wary.controller.commands.stop_signals import on_stop_signals
 from wary.controller.wire.session import add_network_arguments
-
-from .stop_signals import on_stop_signals
 
 log = logging.getLogger("wary.router")
 
@@ -60,7 +59,7 @@ def listening_endpoints(session, config) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT/SIGTERM; returns 0."""
     import zenoh
-    from wary.controller.errors import InputError
+    from wary.controller.base.errors import InputError
     from wary.controller.wire.session import zenoh_config
 
     config = zenoh_config(args.connect, args.listen, args.config, mode="router")

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import logging
 
+from wary.controller.commands.stop_signals import on_stop_signals
 from wary.controller.wire.session import add_network_arguments
-
-from .stop_signals import on_stop_signals
 
 
 def add_parser(sub) -> None:
@@ -62,9 +61,9 @@ OPTION_FIELDS = {
 
 def settings_from_args(args: argparse.Namespace):
     """The :class:`~wary.controller.service.settings.ServiceSettings` the options give; errors name the option."""
-    from ..errors import InputError
-    from ..service.settings import ServiceSettings
-    from ..validation import validate_model
+    from wary.controller.base.errors import InputError
+    from wary.controller.base.validation import validate_model
+    from wary.controller.service.settings import ServiceSettings
 
     given = {f: getattr(args, a) for a, f in OPTION_FIELDS.items() if getattr(args, a, None) is not None}
     if "plane_origin" in given:
@@ -81,15 +80,15 @@ def run(args: argparse.Namespace) -> int:
     # Before numpy loads: OpenBLAS worker threads spin on the other core after each call, taking it
     # from the arm (or the simulator) next to the control loop; the service's matrices are tiny.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from ..errors import InputError
-    from ..service.node import ServiceNode
+    from wary.controller.base.errors import InputError
+    from wary.controller.service.node import ServiceNode
 
     settings = settings_from_args(args)
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"expected a positive duration, got {args.duration}", field="--duration")
     node = ServiceNode(args.model, settings, connect=args.connect, listen=args.listen, config_file=args.config)
     if args.realtime:
-        from ..service.realtime import make_realtime
+        from wary.controller.service.realtime import make_realtime
 
         why = make_realtime()
         if why:

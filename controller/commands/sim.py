@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+from wary.controller.commands.stop_signals import on_stop_signals
 from wary.controller.wire.session import add_network_arguments
-
-from .stop_signals import on_stop_signals
 
 
 def add_parser(subparsers) -> None:
@@ -58,7 +57,7 @@ def add_parser(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Start the simulator and serve until SIGINT/SIGTERM (or --duration)."""
-    from wary.controller.errors import InputError
+    from wary.controller.base.errors import InputError
     from wary.sim.node import SimConfig, SimNode
 
     if not args.rate > 0:

@@ -14,7 +14,7 @@ import json
 import sys
 import time
 
-from .operator_args import add_client_arguments, open_client, where
+from wary.controller.commands.operator_args import add_client_arguments, open_client, where
 
 
 def add_parser(subparsers) -> None:
@@ -33,7 +33,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.service.client import wait_until
+    from wary.controller.client.controller import wait_until
     from wary.controller.service.status_text import status_line
 
     client = open_client(args)

@@ -38,9 +38,9 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..atomic import atomic_write_text
-    from ..errors import InputError
-    from ..sweep.runner import SweepOptions, print_summary, run_sweep
+    from wary.controller.base.atomic import atomic_write_text
+    from wary.controller.base.errors import InputError
+    from wary.controller.tasks.sweep.runner import SweepOptions, print_summary, run_sweep
 
     if args.trials < 1:
         raise InputError(f"expected at least one trial, got {args.trials}", field="--trials")

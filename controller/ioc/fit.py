@@ -15,9 +15,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from .loss import ControllerSettings, DemoProblem, demo_slices, loss, residuals
-from .params import ClassParams, ParamLayout
+from wary.controller.ioc.loss import DemoProblem, demo_slices, loss, residuals
+from wary.controller.ioc.params import ParamLayout
+from wary.controller.model.types import ClassParams, ControllerSettings
 
 Progress = Callable[[str, int, int, float], None]
 

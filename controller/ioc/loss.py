@@ -19,36 +19,12 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-
-from ..mpc.closed_loop import run_static
-from ..mpc.problem import Limits, Weights
-from ..path_frame import to_world
-from ..reward import KIND_GAUSSIAN
-from .arclength import resample, resample_with_jacobian
-from .params import ClassParams, ParamLayout
-
-
-@dataclass(frozen=True)
-class ControllerSettings:
-    """What the closed-loop controller needs besides the reward: horizon, step, caps, limits.
-
-    Parameters
-    ----------
-    horizon: H, steps. dt: s. max_iter: iLQR iterations per step. tol: solver tolerance.
-    limits: hard limits. qv: velocity-tracking weight (s^2/m^2). ra: effort weight (s^4/m^2).
-    """
-
-    horizon: int
-    dt: float
-    max_iter: int
-    tol: float
-    limits: Limits
-    qv: float
-    ra: float
-
-    def weights(self, q_diag: np.ndarray) -> Weights:
-        d = len(q_diag)
-        return Weights(np.diag(q_diag), self.qv * np.eye(d), self.ra * np.eye(d))
+from wary.controller.ioc.arclength import resample, resample_with_jacobian
+from wary.controller.ioc.params import ParamLayout
+from wary.controller.model.types import ClassParams, ControllerSettings
+from wary.controller.mpc.closed_loop import run_static
+from wary.controller.problem.path_frame import to_world
+from wary.controller.problem.reward import KIND_GAUSSIAN
 
 
 @dataclass(frozen=True)
@@ -60,7 +36,7 @@ class DemoProblem:
     name: for reports. s0: (2d,) initial state. ref_p, ref_v: (K+1, d) nominal rollout at dt.
     target: (N+1, d) demonstrated positions at t = k dt, m. classes: class of each obstacle.
     positions: (n, d) obstacle positions, m.
-    frames: (n, d, d) path-frame axes of each obstacle (see :mod:`wary.controller.path_frame`):
+    frames: (n, d, d) path-frame axes of each obstacle (see :mod:`wary.controller.problem.path_frame`):
         class covariances are learned in that frame; None means world axes.
     """
 

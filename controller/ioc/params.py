@@ -12,18 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-
-@dataclass(frozen=True)
-class ClassParams:
-    """A class's Gaussian term: weight w and covariance R (d, d), m^2."""
-
-    weight: float
-    covariance: np.ndarray
-
-    @property
-    def precision(self) -> np.ndarray:
-        return np.linalg.inv(self.covariance)
+from wary.controller.model.types import ClassParams
 
 
 @dataclass(frozen=True)

@@ -13,11 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-
-from .ilqr import ilqr_solve
-from .problem import Limits, ObstacleSet, Weights
-from .receding import RecedingHorizon, reference_window
-from .sensitivity import plan_sensitivity
+from wary.controller.mpc.ilqr import ilqr_solve
+from wary.controller.mpc.receding import RecedingHorizon, reference_window
+from wary.controller.mpc.sensitivity import plan_sensitivity
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.weights import Weights
 
 
 @dataclass(frozen=True)

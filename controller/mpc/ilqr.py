@@ -11,7 +11,7 @@ the nominal positions and velocities at each horizon step (index 0 is now).
 
 Everything here avoids allocating inside loops: per-solve time is dominated by interpreter-free
 arithmetic on 3x3 and 6x6 blocks. Note on numba's on-disk cache: it is keyed on each function's
-own source file, so after editing :mod:`wary.controller.reward` during development, delete the
+own source file, so after editing :mod:`wary.controller.problem.reward` during development, delete the
 ``*.nbi``/``*.nbc`` files (``make clean-cache``).
 """
 
@@ -19,8 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-from ..reward import obstacle_term_h
+from wary.controller.problem.reward import obstacle_term_h
 
 
 @njit(cache=True)

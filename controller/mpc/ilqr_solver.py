@@ -5,10 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from .ilqr import ilqr_solve
-from .problem import Limits, ObstacleSet, Weights
-from .solution import Solution
+from wary.controller.mpc.ilqr import ilqr_solve
+from wary.controller.mpc.solution import Solution
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.weights import Weights
 
 
 @dataclass

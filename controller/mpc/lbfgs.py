@@ -15,10 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from scipy.optimize import minimize
-
-from .ilqr import rollout, stage_cost
-from .problem import Limits, ObstacleSet, Weights
-from .solution import Solution
+from wary.controller.mpc.ilqr import rollout, stage_cost
+from wary.controller.mpc.solution import Solution
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.weights import Weights
 
 
 @njit(cache=True)

@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from .problem import Limits, ObstacleSet, Weights
-from .solution import Solution, Solver
+from wary.controller.mpc.solution import Solution, Solver
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.weights import Weights
 
 
 def reference_window(ref_p: np.ndarray, ref_v: np.ndarray, k: int, horizon: int) -> tuple[np.ndarray, np.ndarray]:

@@ -15,9 +15,16 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-from ..reward import KIND_GAUSSIAN, KIND_KEEPOUT, gaussian_grad_param_derivative, obstacle_term_h
-from .ilqr import action_bounds_jac, at_times, bt_times, feedback_gains, q_blocks, value_linear, value_update
+from wary.controller.mpc.ilqr import (
+    action_bounds_jac,
+    at_times,
+    bt_times,
+    feedback_gains,
+    q_blocks,
+    value_linear,
+    value_update,
+)
+from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, gaussian_grad_param_derivative, obstacle_term_h
 
 
 @njit(cache=True)

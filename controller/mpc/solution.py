@@ -6,8 +6,9 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-
-from .problem import Limits, ObstacleSet, Weights
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.weights import Weights
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,7 @@ class Solution:
 
 
 class Solver(Protocol):
-    """A receding-horizon solver for the double-integrator problem of :mod:`.problem`."""
+    """A receding-horizon solver for the double-integrator problem of :mod:`wary.controller.problem`."""
 
     horizon: int
     dt: float

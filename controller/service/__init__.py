@@ -18,9 +18,8 @@ Pure parts first, the network at the edge:
 * :mod:`.model_watch` the model directory while running: changed (staged for the next goal) or gone;
 * :mod:`.node`       the Zenoh node: subscribers, the paced loop, ``servo_cp`` and ``controller/status``;
 * :mod:`.realtime`   opt-in SCHED_FIFO for the loop thread (``wary run --realtime``);
-* :mod:`.client`     a plain Zenoh client of the controller and the arm (demo, tests, bench);
-* :mod:`.launch`     ``wary <command>`` as a child process group, always cleaned up;
-* :mod:`.model_cache`, :mod:`.demo`  ``wary demo``.
 
-No module here imports the simulator: the service reaches any arm through the wire contract.
+No module here imports the simulator, the IOC or the learning pipeline (import-linter contracts in
+``pyproject.toml``): the service reaches any arm through the wire contract and reads a model with
+:mod:`wary.controller.model`. Clients of a running service live in :mod:`wary.controller.client`.
 """

@@ -69,19 +69,18 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from ..mpc.ilqr_solver import ILQRSolver
-from ..obstacle_terms import HorizonObstacles, SceneObstacle
-from ..skill import Rollout
-from ..wire.codec import Detection
-from .estimator import StateEstimator
-from .frames import TaskFrame
-from .lag import LagTracker
-from .limiter import SetpointLimiter, step_toward
-from .perception import ObstacleTracker, detections_to_obstacles, obstacle_keys
-from .planner import InlinePlanner, RolloutRequest
-from .settings import ServiceSettings
-from .trajectory import reference_at, shift_actions, state_at
+from wary.controller.mpc.ilqr_solver import ILQRSolver
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
+from wary.controller.service.estimator import StateEstimator
+from wary.controller.service.frames import TaskFrame
+from wary.controller.service.lag import LagTracker
+from wary.controller.service.limiter import SetpointLimiter, step_toward
+from wary.controller.service.perception import ObstacleTracker, detections_to_obstacles, obstacle_keys
+from wary.controller.service.planner import InlinePlanner, RolloutRequest
+from wary.controller.service.settings import ServiceSettings
+from wary.controller.service.trajectory import reference_at, shift_actions, state_at
+from wary.controller.skill import Rollout
+from wary.controller.wire.codec import Detection
 
 log = logging.getLogger("wary.service")
 
@@ -244,7 +243,7 @@ class Controller:
 
     Parameters
     ----------
-    model: a :class:`wary.controller.model_files.Model`.
+    model: a :class:`wary.controller.model.types.Model`.
     catalogue: its class catalogue (:func:`wary.obstacle_classes.catalogue.load_catalogue`).
     settings: the service's options.
     planner: computes nominal rollouts (:mod:`.planner`); default :class:`~.planner.InlinePlanner`

@@ -1,7 +1,7 @@
 """The task frame: where a model's coordinates sit in the arm's base frame (``PSM1_base``).
 
 A 3-D model works in ``PSM1_base`` itself. A planar (2-D) model works in the plane through
-``plane_origin`` spanned by the base frame's x and y axes (:mod:`wary.controller.plane`, the
+``plane_origin`` spanned by the base frame's x and y axes (:mod:`wary.controller.formats.plane`, the
 convention the simulator and ``wary record`` use): the task point ``(x, y)`` is the base point
 ``plane_origin + (x, y, 0)``. Messages on the wire are always 3-D in ``PSM1_base``.
 """
@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from ..checks import check_dim
+from wary.controller.base.checks import check_dim
 
 
 @dataclass(frozen=True)

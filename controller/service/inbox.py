@@ -28,12 +28,19 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-
-from ..wire import codec
-from ..wire.counters import Counters
-from ..wire.errors import DecodeError
-from .control import ArmSample, ClockJumpEvent, DetectionsSample, GoalSample, Inputs, PoseSample
-from .freshness import ACCEPT_JUMP, DROPPED, DUPLICATE, INVALID, OUT_OF_ORDER, SUSPECT, StampFilter
+from wary.controller.service.control import ArmSample, ClockJumpEvent, DetectionsSample, GoalSample, Inputs, PoseSample
+from wary.controller.service.freshness import (
+    ACCEPT_JUMP,
+    DROPPED,
+    DUPLICATE,
+    INVALID,
+    OUT_OF_ORDER,
+    SUSPECT,
+    StampFilter,
+)
+from wary.controller.wire import codec
+from wary.controller.wire.counters import Counters
+from wary.controller.wire.errors import DecodeError
 
 log = logging.getLogger("wary.service")
 

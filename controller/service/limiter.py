@@ -14,8 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from ..mpc.problem import Limits
+from wary.controller.problem.limits import Limits
 
 CLAMP_REPORT = 1e-6  # m: a correction larger than this counts as a clamp
 

@@ -75,12 +75,11 @@ class LoadedModel:
 def load_consistently(model_dir: str | Path, attempts: int = 3) -> LoadedModel:
     """Read the model and its catalogue; retried while the directory changes under the read.
 
-    Raises :class:`~wary.controller.errors.InputError` (missing, invalid, or never still).
+    Raises :class:`~wary.controller.base.errors.InputError` (missing, invalid, or never still).
     """
+    from wary.controller.base.errors import InputError
+    from wary.controller.model.files import read_model
     from wary.obstacle_classes.catalogue import load_catalogue
-
-    from ..errors import InputError
-    from ..model_files import read_model
 
     d = Path(model_dir)
     for _ in range(attempts):
@@ -128,7 +127,7 @@ class ModelWatcher:
 
     def check(self) -> None:
         """One look at the directory (the thread calls this every ``period`` s; tests may call it)."""
-        from ..errors import InputError
+        from wary.controller.base.errors import InputError
 
         ident = model_identity(self.model_dir)
         with self._lock:

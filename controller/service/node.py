@@ -36,12 +36,12 @@ import threading
 import time
 from pathlib import Path
 
-from ..wire import codec, keys
-from .control import Controller
-from .figures import LoopFigures
-from .inbox import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FreshnessOptions, Inbox
-from .model_watch import ModelWatcher, load_consistently
-from .settings import ServiceSettings
+from wary.controller.service.control import Controller
+from wary.controller.service.figures import LoopFigures
+from wary.controller.service.inbox import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FreshnessOptions, Inbox
+from wary.controller.service.model_watch import ModelWatcher, load_consistently
+from wary.controller.service.settings import ServiceSettings
+from wary.controller.wire import codec, keys
 
 log = logging.getLogger("wary.service")
 
@@ -64,7 +64,7 @@ class ServiceNode:
 
     def __init__(self, model_dir: str | Path, settings: ServiceSettings, *, connect=(), listen=(),
                  config_file=None, session=None):
-        from .planner import ThreadPlanner
+        from wary.controller.service.planner import ThreadPlanner
 
         self.settings = settings
         self.model_dir = str(model_dir)
@@ -109,8 +109,7 @@ class ServiceNode:
 
     def _open_wire(self, connect, listen, config_file) -> None:
         import zenoh
-
-        from ..wire.session import open_session
+        from wary.controller.wire.session import open_session
 
         if self._session is None:
             self._session = open_session(list(connect), list(listen), config_file)

@@ -1,11 +1,11 @@
 """Perceived obstacles -> the MPC's obstacle terms, kept current from tick to tick.
 
 A ``scene/obstacles`` message (vision_msgs/Detection3DArray, 3-D in ``PSM1_base``) becomes a list
-of :class:`~wary.controller.obstacle_terms.SceneObstacle` in task coordinates: a planar task takes
+of :class:`~wary.controller.obstacles.terms.SceneObstacle` in task coordinates: a planar task takes
 each detection's projection onto its plane (an obstacle above or below the plane still counts,
 conservatively). Each label is resolved in the class catalogue (an unknown label gets the default
 class, logged once). :class:`ObstacleTracker` keeps one
-:class:`~wary.controller.obstacle_terms.HorizonObstacles`:
+:class:`~wary.controller.obstacles.terms.HorizonObstacles`:
 
 * the same labels and sizes in the same order, positions changed: obstacles are *moved* (no FCL
   rebuild) and the path-frame terms re-oriented;
@@ -13,7 +13,7 @@ class, logged once). :class:`ObstacleTracker` keeps one
 * nothing changed (the simulator republishes at 10 Hz): nothing to do.
 
 When every term is a compiled Gaussian on the centre feature (learned classes are) the solver's
-:class:`~wary.controller.mpc.problem.ObstacleSet` does not depend on the plan and is cached;
+:class:`~wary.controller.problem.obstacle_set.ObstacleSet` does not depend on the plan and is cached;
 otherwise it is linearised each tick at the previous plan's positions.
 """
 
@@ -23,13 +23,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from ..collision import HorizonCheck
-from ..mpc.problem import ObstacleSet
-from ..obstacle_terms import HorizonObstacles, SceneObstacle
-from ..reward import KIND_QUADRATIC
-from ..wire.codec import Detection
-from .frames import TaskFrame
+from wary.controller.geometry.collision import HorizonCheck
+from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.reward import KIND_QUADRATIC
+from wary.controller.service.frames import TaskFrame
+from wary.controller.wire.codec import Detection
 
 MOVE_EPS = 1e-7  # m: smaller position changes are "unchanged"
 
@@ -146,7 +145,7 @@ class ObstacleTracker:
 
     def clearances(self, position: np.ndarray) -> np.ndarray:
         """Exact FCL clearance (n,) m of the tool tip at ``position`` (d,) from each inflated geometry."""
-        from ..geometry import embed
+        from wary.controller.geometry.shapes import embed
 
         p = embed(np.asarray(position, float))
         world = self.terms.world

@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
-
-from ..plane import DEFAULT_PLANE_ORIGIN
+from wary.controller.formats.plane import DEFAULT_PLANE_ORIGIN
 
 
 class ServiceSettings(BaseModel):
@@ -19,7 +18,7 @@ class ServiceSettings(BaseModel):
     rate: control rate, Hz: ``servo_cp`` setpoints per second while moving.
     horizon, max_iter: override the model's MPC horizon (steps) and iLQR iteration cap.
     plane_origin: (3,) where a planar model's origin sits in ``<arm>_base`` (default: the
-        simulator's default plane, :data:`wary.controller.plane.DEFAULT_PLANE_ORIGIN`).
+        simulator's default plane, :data:`wary.controller.formats.plane.DEFAULT_PLANE_ORIGIN`).
     stale_after: arm state older than this (since the last ``measured_cp`` arrival) stops the motion.
     servo_lag: from sending a setpoint to the arrival of a measurement that shows it (see
         :mod:`.estimator`); 3 ms measured against ``wary sim``.

@@ -3,12 +3,13 @@
 Everything here is pure numpy/scipy: arrays in (positions in metres, times in seconds), arrays out.
 """
 
-from .base import Rollout, SkillModel, skill_from_dict
-from .dmp import DMP
-from .dsgmr import DSGMR
-from .metrics import arc_length_resample, discrete_frechet, dtw_distance, rms_distance
-from .nlpca import PrincipalCurve, principal_curve, time_aligned_mean
-from .steering import SteeringParams, grid_tune, rollout_steering, steering_loss
+from wary.controller.skill.base import Rollout, SkillModel
+from wary.controller.skill.dmp import DMP
+from wary.controller.skill.dsgmr import DSGMR
+from wary.controller.skill.kinds import skill_from_dict
+from wary.controller.skill.metrics import arc_length_resample, discrete_frechet, dtw_distance, rms_distance
+from wary.controller.skill.nlpca import PrincipalCurve, principal_curve, time_aligned_mean
+from wary.controller.skill.steering import SteeringParams, grid_tune, rollout_steering, steering_loss
 
 __all__ = [
     "DMP",

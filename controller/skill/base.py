@@ -13,10 +13,9 @@ from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
-
-from ..checks import check_array, check_dim
-from ..errors import ArrayCheckError
-from .integrate import integrate_linear
+from wary.controller.base.checks import check_array, check_dim
+from wary.controller.base.errors import ArrayCheckError
+from wary.controller.skill.integrate import integrate_linear
 
 # Internal integration steps per rollout, at least; the attractor varies on the scale of one
 # basis function (duration / 30), so 2000 steps keep the first-order-hold error far below 1e-6.
@@ -77,18 +76,6 @@ class SkillModel(Protocol):
     def from_dict(cls, d: dict[str, Any]) -> SkillModel:
         """Inverse of ``to_dict``."""
         ...
-
-
-def skill_from_dict(d: dict[str, Any]) -> SkillModel:
-    """Rebuild a skill model from ``to_dict`` output, dispatching on ``d["kind"]`` (dmp, dsgmr)."""
-    from .dmp import DMP
-    from .dsgmr import DSGMR
-
-    kinds: dict[str, type] = {DMP.kind: DMP, DSGMR.kind: DSGMR}
-    kind = d.get("kind") if isinstance(d, dict) else None
-    if kind not in kinds:
-        raise ValueError(f"kind: expected one of {sorted(kinds)}, got {kind!r}")
-    return kinds[kind].from_dict(d)
 
 
 def output_steps(duration: float, dt: float) -> tuple[int, float]:

@@ -6,8 +6,7 @@ from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
-
-from ..errors import InputError
+from wary.controller.base.errors import InputError
 
 
 def check_keys(

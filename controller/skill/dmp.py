@@ -24,12 +24,11 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-
-from ..checks import check_dim
-from ..errors import ArrayCheckError, InputError
-from .base import Rollout, check_trajectory, track
-from .dicts import check_keys, read_array, read_float
-from .frames import similarity_between
+from wary.controller.base.checks import check_dim
+from wary.controller.base.errors import ArrayCheckError, InputError
+from wary.controller.skill.base import Rollout, check_trajectory, track
+from wary.controller.skill.dicts import check_keys, read_array, read_float
+from wary.controller.skill.frames import similarity_between
 
 GOAL_SCALINGS = ("similarity", "none")
 

@@ -7,9 +7,8 @@ an anti-diagonal depends only on the two previous ones, so each diagonal is one 
 from __future__ import annotations
 
 import numpy as np
-
-from ..checks import check_array
-from ..errors import ArrayCheckError
+from wary.controller.base.checks import check_array
+from wary.controller.base.errors import ArrayCheckError
 
 
 def _path(name: str, x: object) -> np.ndarray:

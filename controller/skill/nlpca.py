@@ -30,9 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import Bounds, minimize
-
-from ..checks import check_array, check_dim
-from ..errors import ArrayCheckError
+from wary.controller.base.checks import check_array, check_dim
+from wary.controller.base.errors import ArrayCheckError
 
 
 @dataclass(frozen=True)

@@ -20,12 +20,11 @@ from dataclasses import dataclass
 from itertools import product
 
 import numpy as np
-
-from ..checks import check_array
-from ..errors import ArrayCheckError
-from .base import Rollout, SkillModel, check_endpoints, output_steps
-from .integrate import integrate_rk4
-from .metrics import arc_length_resample
+from wary.controller.base.checks import check_array
+from wary.controller.base.errors import ArrayCheckError
+from wary.controller.skill.base import Rollout, SkillModel, check_endpoints, output_steps
+from wary.controller.skill.integrate import integrate_rk4
+from wary.controller.skill.metrics import arc_length_resample
 
 # RK4 steps per rollout, at least; more when the coupling could turn the velocity by more than
 # MAX_TURN_PER_STEP radians in one step (it acts like a rotation, which RK4 only resolves finely)

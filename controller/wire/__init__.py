@@ -5,6 +5,6 @@ I/O, raising only :class:`DecodeError` on bad bytes); ``session`` builds Zenoh c
 ``--connect/--listen/--config``; ``counters`` counts dropped messages.
 """
 
-from .errors import DecodeError
+from wary.controller.wire.errors import DecodeError
 
 __all__ = ["DecodeError"]

@@ -21,8 +21,7 @@ from importlib import resources
 from typing import Any
 
 import numpy as np
-
-from .errors import DecodeError
+from wary.controller.wire.errors import DecodeError
 
 #: Encapsulation header of a little-endian CDR payload.
 CDR_LE_HEADER = b"\x00\x01\x00\x00"

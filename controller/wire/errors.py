@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..errors import WaryError
+from wary.controller.base.errors import WaryError
 
 
 class DecodeError(WaryError, ValueError):

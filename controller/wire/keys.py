@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 
-from ..errors import InputError
+from wary.controller.base.errors import InputError
 
 #: Key styles :func:`key` knows.
 STYLES = ("bridge",)

@@ -15,7 +15,7 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..errors import InputError
+from wary.controller.base.errors import InputError
 
 
 def zenoh_config(

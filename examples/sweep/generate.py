@@ -17,7 +17,7 @@ timing variation and trial-to-trial variation of its response:
 Each demonstration is the tool tip's path in the task plane (``frame: sweep``); the recorded obstacle
 position is where the object stood when the sweep began. ``scene.yaml`` is the task for the
 simulator, ``wary plan`` and ``wary sweep``: start, tool goal, where the plane sits in ``PSM1_base``,
-the brush, the pan, the loose objects' physics (``sweep:``, see ``wary.controller.sweep_scene``) and
+the brush, the pan, the loose objects' physics (``sweep:``, see ``wary.controller.tasks.sweep.scene``) and
 one crumb and one vase at typical places (``wary sweep`` moves them for every trial).
 """
 
@@ -27,8 +27,8 @@ import shutil
 from pathlib import Path
 
 import yaml
-from wary.controller.demonstrations import write_demonstration
-from wary.controller.scene import ObstacleSpec
+from wary.controller.formats.demonstrations import write_demonstration
+from wary.controller.formats.scene import ObstacleSpec
 from wary.sim.demonstrator import Demonstrator, sweep_board, sweep_responses
 
 ROOT = Path(__file__).resolve().parent

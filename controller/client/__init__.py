@@ -1,0 +1,8 @@
+"""Reaching a running controller and arm from outside, and starting wary processes.
+
+* :mod:`.controller` :class:`~.controller.ControllerClient`: a plain Zenoh client of the controller
+  and the arm (operator commands, tasks, tests, benchmarks);
+* :mod:`.processes`  ``wary <command>`` as a child process group, always cleaned up.
+
+Speaks only the wire contract; imports :mod:`wary.controller.wire` and the base layer.
+"""

@@ -1,0 +1,229 @@
+"""The collision world (python-fcl): the tool against every obstacle's geometry plus its margin.
+
+The tool is a tip sphere plus, for spatial (3-D) tasks, a shaft capsule from the tip back to the
+remote centre of motion, the origin of the arm base frame (PSM1_base). Planar tasks have no shaft:
+the tool is the tip in the plane z = 0 (see :mod:`.shapes`).
+
+Each obstacle is held in its own frame (its centre at the origin), and tool parts are placed
+relative to it: python-fcl's nearest points for mesh-versus-shape pairs come back in the objects'
+local frames, so keeping the obstacle at the identity makes every answer unambiguous.
+
+Inflation by the safety margin is exact (Minkowski): a part is in collision when its FCL distance
+to the bare geometry is at most the margin, so a box's inflated corners are rounded, not square.
+
+:meth:`CollisionWorld.check` answers a planned horizon with few FCL calls: certified lower bounds
+(:mod:`.clearance`: closed form for the tip against primitives, a bracketed convex search for the
+shaft, bounding volumes for meshes) rank the (step, obstacle, part) pairs, and exact FCL distances
+are taken in that order only until no remaining bound can beat the best (branch and bound); pairs
+whose bound allows contact are checked in step order until one is in contact, so the first
+colliding step and the minimum clearance are FCL's answers, not the bounds'.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+from wary.controller.base.checks import check_array
+from wary.controller.geometry.clearance import KIND_CODES, horizon_bounds
+from wary.controller.geometry.shapes import Shape, embed
+
+TIP = 0
+SHAFT = 1
+PART_NAMES = ("tip", "shaft")
+
+
+@dataclass(frozen=True)
+class ToolModel:
+    """The instrument's collision geometry.
+
+    Parameters
+    ----------
+    tip_radius: radius of the sphere about the tool point, m (a large needle driver's jaws).
+    shaft_radius: radius of the shaft capsule, m (the PSM shaft is 8.4 mm across).
+    shaft: include the shaft (3-D tasks); planar tasks ignore it whatever this says.
+    """
+
+    tip_radius: float = 0.004
+    shaft_radius: float = 0.0042
+    shaft: bool = True
+
+
+@dataclass(frozen=True)
+class HorizonCheck:
+    """The result of checking a planned horizon.
+
+    Parameters
+    ----------
+    first_collision: index of the first step whose tool touches an inflated geometry, or None.
+    collision_obstacle: the obstacle index of that first collision, or None.
+    min_clearance: smallest distance from the tool to any inflated geometry, m (<= 0 in collision;
+        penetration is reported as 0 distance, so it is never below minus the margin).
+    min_step, min_obstacle: where the minimum occurs (-1 with no obstacles).
+    min_part: "tip" or "shaft".
+    queries: number of exact FCL distance calls made.
+    """
+
+    first_collision: int | None
+    collision_obstacle: int | None
+    min_clearance: float
+    min_step: int
+    min_obstacle: int
+    min_part: str
+    queries: int
+
+    @property
+    def collides(self) -> bool:
+        return self.first_collision is not None
+
+
+def fcl_geometry(shape: Shape) -> fcl.CollisionGeometry:
+    """The FCL geometry of a shape in its own frame (primitives as primitives, meshes as BVH)."""
+    r, h = float(shape.dims[0]), float(shape.dims[1])
+    if shape.kind == "sphere":
+        return fcl.Sphere(r)
+    if shape.kind == "box":
+        return fcl.Box(*(2.0 * shape.dims))
+    if shape.kind == "cylinder":
+        return fcl.Cylinder(r, 2.0 * h)
+    if shape.kind == "capsule":
+        return fcl.Capsule(r, 2.0 * h)
+    model = fcl.BVHModel()
+    model.beginModel(len(shape.vertices), len(shape.faces))
+    model.addSubModel(np.asarray(shape.vertices, float), np.asarray(shape.faces, np.int64))
+    model.endModel()
+    return model
+
+
+def _rotation_z_to(u: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) taking the z axis to the unit vector u (3,)."""
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(u @ z)
+    if c < -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    k = np.cross(z, u)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + K + K @ K / (1.0 + c)
+
+
+class CollisionWorld:
+    """FCL objects for a set of obstacles and the tool; check planned horizons against them.
+
+    Parameters
+    ----------
+    shapes: each obstacle's geometry (n).
+    margins: (n,) safety margins, m.
+    tool: the tool's collision geometry.
+    dim: 2 (planar: tip only) or 3.
+    checked: (n,) bool, which obstacles :meth:`check` considers (default all); the others are
+        objects the task is meant to touch (class ``collision_check: false``). :meth:`clearance`
+        answers for every obstacle.
+    """
+
+    def __init__(self, shapes: list[Shape], margins: np.ndarray, tool: ToolModel = ToolModel(), dim: int = 3,
+                 checked: np.ndarray | None = None):
+        self.shapes = list(shapes)
+        self.margins = check_array("margins", margins, (len(self.shapes),))
+        n_shapes = len(self.shapes)
+        self.checked = np.ones(n_shapes, bool) if checked is None else np.asarray(checked, bool).reshape(n_shapes)
+        self.tool = tool
+        self.dim = dim
+        self.use_shaft = tool.shaft and dim == 3
+        self._objects = [fcl.CollisionObject(fcl_geometry(s), fcl.Transform()) for s in self.shapes]
+        self._normals = [s.face_normals if s.kind == "mesh" else None for s in self.shapes]
+        self._tip = fcl.CollisionObject(fcl.Sphere(tool.tip_radius), fcl.Transform())
+        self._request = fcl.DistanceRequest(enable_nearest_points=True)
+        n = len(self.shapes)
+        self._centres = np.array([s.centre for s in self.shapes], float).reshape(n, 3)
+        self._kinds = np.array([KIND_CODES[s.kind] for s in self.shapes], np.int64)
+        self._dims = np.array([s.dims for s in self.shapes], float).reshape(n, 3)
+        self._radius = np.array([s.bounding_radius for s in self.shapes], float)
+        self._half = np.array([s.half_extents for s in self.shapes], float).reshape(n, 3)
+
+    def move(self, o: int, centre: np.ndarray) -> None:
+        """Move obstacle o's centre to ``centre`` (3,), m; its FCL object stays as it is (own frame)."""
+        self._centres[o] = check_array("centre", centre, (3,))
+        self.shapes[o] = Shape(self.shapes[o].kind, self._centres[o].copy(), self.shapes[o].dims,
+                               self.shapes[o].vertices, self.shapes[o].faces)
+
+    def lower_bounds(self, P: np.ndarray) -> np.ndarray:
+        """Lower bounds (parts, m, n) on each part's clearance at tool positions P (m, 3), m."""
+        out = np.empty((2 if self.use_shaft else 1, P.shape[0], len(self.shapes)))
+        horizon_bounds(
+            np.ascontiguousarray(P, float), self._centres, self._kinds, self._dims, self._half, self._radius,
+            self.margins, float(self.tool.tip_radius), float(self.tool.shaft_radius), self.use_shaft, out,
+        )
+        return out
+
+    def clearance(self, part: int, p: np.ndarray, o: int) -> float:
+        """Exact clearance (m) of one tool part at tool position p (3,) from obstacle o's inflated geometry."""
+        c = self._centres[o]
+        if part == TIP:
+            self._tip.setTranslation(p - c)
+            tool = self._tip
+        else:
+            length = float(np.linalg.norm(p))
+            if length < 1e-9:
+                return np.inf
+            u = p / length
+            tool = fcl.CollisionObject(
+                fcl.Capsule(self.tool.shaft_radius, length), fcl.Transform(_rotation_z_to(u), 0.5 * p - c)
+            )
+        result = fcl.DistanceResult()
+        d = fcl.distance(self._objects[o], tool, self._request, result)
+        d = max(float(d), 0.0)
+        normals = self._normals[o]
+        if part == TIP and normals is not None and d > 0.0 and result.b1 >= 0:
+            # A triangle soup has no inside: a tip centre behind its nearest face is inside the mesh.
+            if float((p - c - np.asarray(result.nearest_points[0])) @ normals[result.b1]) < 0.0:
+                d = 0.0
+        return d - float(self.margins[o])
+
+    def check(self, positions: np.ndarray) -> HorizonCheck:
+        """Check a planned horizon of tool positions (H+1, d), m: first colliding step and minimum clearance."""
+        P = embed(check_array("positions", positions, (None, self.dim)))
+        n = len(self.shapes)
+        if n == 0:
+            return HorizonCheck(None, None, np.inf, -1, -1, "tip", 0)
+        lb = self.lower_bounds(P)
+        if not self.checked.all():
+            lb[:, :, ~self.checked] = np.inf  # never the minimum, never a candidate for contact
+        flat = lb.ravel()
+        order = np.argsort(flat, kind="stable")
+        # Penetration counts as zero distance, so no pair's clearance is below minus its margin.
+        floor = -np.broadcast_to(self.margins, lb.shape).ravel()
+        exact: dict[int, float] = {}
+        best, best_idx = np.inf, int(order[0])
+        for idx in order:
+            idx = int(idx)
+            if flat[idx] >= best:
+                break
+            if floor[idx] >= best:
+                continue
+            part, step, o = np.unravel_index(idx, lb.shape)
+            val = self.clearance(int(part), P[step], int(o))
+            exact[idx] = val
+            if val < best:
+                best, best_idx = val, idx
+        first = None
+        first_o = None
+        if best <= 0.0:
+            # Pairs whose bound allows contact, in step order: the first one in contact is the
+            # first colliding step (branch and bound skipped those with bounds above best).
+            candidates = np.flatnonzero(flat <= 0.0)
+            steps = np.unravel_index(candidates, lb.shape)[1]
+            for idx in candidates[np.argsort(steps, kind="stable")]:
+                idx = int(idx)
+                part, step, o = np.unravel_index(idx, lb.shape)
+                if idx not in exact:
+                    exact[idx] = self.clearance(int(part), P[step], int(o))
+                if exact[idx] <= 0.0:
+                    first, first_o = int(step), int(o)
+                    break
+        part, step, o = np.unravel_index(best_idx, lb.shape)
+        if not np.isfinite(best):
+            best = float(flat[best_idx])
+        if not np.isfinite(best):  # nothing is checked
+            return HorizonCheck(None, None, np.inf, -1, -1, "tip", len(exact))
+        return HorizonCheck(first, first_o, float(best), int(step), int(o), PART_NAMES[int(part)], len(exact))

@@ -1,0 +1,250 @@
+"""``wary learn``: demonstrations -> nominal skill -> per-class reward -> a model.
+
+1. Obstacle-free demonstrations are denoised into one principal curve (NLPCA, or the time-aligned
+   mean as the ablation) and a DMP (or DS-GMR) is fitted to it.
+2. Every demonstration with obstacles becomes an IOC data point: the closed-loop controller starts
+   at its first sample and follows the skill rolled out for its start, goal and duration.
+3. Each class is fitted on the demonstrations that show only that class (grid, then robust
+   Levenberg-Marquardt on exact closed-loop Jacobians); if some demonstrations mix classes, a
+   final joint refinement fits all classes on all demonstrations together.
+4. The default class (for unknown labels) is the repelling class demonstrated with the largest
+   clearance.
+
+**Attracting classes.** A class whose demonstrations go *towards* its objects (the sweeping task's
+crumb: the person brings the brush onto it) is learned with a negative weight: its Gaussian term
+attracts. Which classes attract is inferred from the demonstrations (:func:`response_signs`: the
+demonstrated paths pass closer to the object than the nominal skill does, by more than
+``ATTRACT_THRESHOLD`` at the median) unless ``LearnOptions.attract`` names them.
+
+**Standoffs.** A class with a ``standoff`` (the built-in crumb: 1 cm, where the brush's face meets
+it) is learned with its term centred that far behind the object along the nominal path, the same
+anchor the controller uses (:meth:`wary.controller.obstacles.terms.HorizonObstacles.centre_anchors`),
+and the model's class file records it. Standoffs come from the class catalogue (built-ins and
+plugins) unless ``LearnOptions.standoff`` gives them. A class the catalogue gives ``feature: push``
+(the crumb) is fitted with that centre anchor and written with ``feature: push``; its ``catch``
+(the lateral dead zone) is inherited from the catalogue and is not part of the fit.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from wary.controller.base.errors import InputError
+from wary.controller.formats.demonstrations import Demonstration
+from wary.controller.ioc.fit import FitResult, Progress, fit, refine
+from wary.controller.ioc.loss import DemoProblem, loss
+from wary.controller.ioc.params import ParamLayout
+from wary.controller.model.types import ClassParams, ControllerSettings, Model
+from wary.controller.problem.limits import Limits
+from wary.controller.problem.path_frame import path_frames
+from wary.controller.skill import DMP, DSGMR, principal_curve, time_aligned_mean
+
+log = logging.getLogger(__name__)
+
+ATTRACT_THRESHOLD = 0.001  # m: demonstrations this much closer than the nominal (median) attract
+
+
+@dataclass(frozen=True)
+class LearnOptions:
+    """Choices of ``wary learn``.
+
+    Parameters
+    ----------
+    skill: "dmp" or "dsgmr". denoise: "nlpca" or "mean" (the ablation).
+    dt: MPC step, s. horizon: H. max_iter: iLQR iterations per step. q: diag(Q) value, 1/m^2.
+    qv: velocity-tracking weight. ra: effort weight. vel, acc: hard limits, m/s and m/s^2.
+    workspace_margin: the workspace box is the demonstrations' bounding box grown by this, m.
+    restarts: LM restarts from the best grid points. seed: seeds NLPCA.
+    learn_q: also fit diag(Q) in a final joint refinement. Off by default: Q is only identifiable
+        relative to the class weights, and on the shipped examples a jointly fitted Q came out
+        35x weaker with near-hard walls, which fitted the training set better (1.8 -> 1.3 mm) but
+        sent the tool to the wrong side of the chair in the held-out cat-and-chair scene
+        (2.2 -> 17 mm).
+    attract: classes learned as attracting (negative weight); None infers them from the
+        demonstrations (:func:`response_signs`), () makes every class repel.
+    standoff: class -> standoff (m, see the module docstring); None takes each class's from the catalogue.
+    """
+
+    skill: str = "dmp"
+    denoise: str = "nlpca"
+    dt: float = 0.02
+    horizon: int = 30
+    max_iter: int = 10
+    tol: float = 1e-6
+    q: float = 1e4
+    qv: float = 10.0
+    ra: float = 1e-3
+    vel: float = 0.25
+    acc: float = 3.0
+    workspace_margin: float = 0.05
+    restarts: int = 2
+    seed: int = 0
+    learn_q: bool = False
+    attract: tuple[str, ...] | None = None
+    standoff: dict[str, float] | None = None
+
+
+def learn_skill(demos: list[Demonstration], options: LearnOptions):
+    """Fit the nominal skill to the obstacle-free demonstrations; returns (skill, curve)."""
+    nominal = [(d.t - d.t[0], d.x) for d in demos if d.is_nominal]
+    if not nominal:
+        raise InputError("no obstacle-free demonstration: the nominal skill needs at least one",
+                         file=demos[0].source.parent if demos[0].source else None)
+    if options.denoise == "nlpca" and len(nominal) >= 2:
+        curve = principal_curve(nominal, seed=options.seed)
+    else:
+        curve = time_aligned_mean(nominal)
+    cls = {"dmp": DMP, "dsgmr": DSGMR}[options.skill]
+    return cls.fit(curve.t, curve.x), curve
+
+
+def settings_for(demos: list[Demonstration], options: LearnOptions) -> ControllerSettings:
+    """The closed-loop controller: limits from the options and the demonstrations' extent."""
+    d = demos[0].dim
+    pts = np.concatenate([dm.x for dm in demos] + [np.array([o.position for o in dm.obstacles]).reshape(-1, d)
+                                                     for dm in demos])
+    lower = pts.min(axis=0) - options.workspace_margin
+    upper = pts.max(axis=0) + options.workspace_margin
+    limits = Limits(np.full(d, options.acc), np.full(d, options.vel), lower, upper)
+    return ControllerSettings(options.horizon, options.dt, options.max_iter, options.tol, limits,
+                              options.qv, options.ra)
+
+
+def demo_problem(demo: Demonstration, skill, settings: ControllerSettings) -> DemoProblem:
+    """One demonstration as an IOC data point (start, goal and duration from the demonstration)."""
+    dt = settings.dt
+    t = demo.t - demo.t[0]
+    n_steps = int(np.floor(t[-1] / dt + 1e-9))
+    ref = skill.rollout(demo.x[0], demo.x[-1], n_steps * dt, dt)
+    times = np.arange(n_steps + 1) * dt
+    target = np.column_stack([np.interp(times, t, demo.x[:, i]) for i in range(demo.dim)])
+    s0 = np.concatenate([demo.x[0], np.zeros(demo.dim)])
+    classes = tuple(o.class_name for o in demo.obstacles)
+    positions = np.array([o.position for o in demo.obstacles], float).reshape(len(classes), demo.dim)
+    return DemoProblem(demo.name, s0, ref.x, ref.v, target, classes, positions, path_frames(ref.x, positions))
+
+
+def min_clearance(path: np.ndarray, position: np.ndarray) -> float:
+    """Smallest distance (m) from a path (n, d) to a point obstacle (d,)."""
+    return float(np.min(np.linalg.norm(path - position, axis=1)))
+
+
+def catalogue_standoffs(classes: list[str]) -> dict[str, float]:
+    """The standoff (m) of each class the class catalogue knows (built-ins and plugins); 0 for the others."""
+    from wary.obstacle_classes.catalogue import load_catalogue
+
+    cat = load_catalogue()
+    return {c: float(cat[c].spec.standoff) if c in cat and cat[c].spec.feature in ("centre", "push") else 0.0
+            for c in classes}
+
+
+def catalogue_features(classes: list[str]) -> dict[str, str]:
+    """The feature a learned class runs with: ``push`` if the catalogue's class of that name pushes, else ``centre``.
+
+    A ``push`` class is learned with its centre anchor (the standoff point): the demonstrations do
+    not show the pushed object moving, so its lateral dead zone (``catch``) is not part of the fit.
+    """
+    from wary.obstacle_classes.catalogue import load_catalogue
+
+    cat = load_catalogue()
+    return {c: "push" if c in cat and cat[c].spec.feature == "push" else "centre" for c in classes}
+
+
+def with_standoffs(problem: DemoProblem, standoffs: dict[str, float]) -> DemoProblem:
+    """The problem with each obstacle's anchor moved its class's standoff behind it along its path frame."""
+    s = np.array([standoffs.get(c, 0.0) for c in problem.classes], float)
+    if not np.any(s) or problem.frames is None:
+        return problem
+    return replace(problem, positions=problem.positions - s[:, None] * problem.frames[:, :, 0])
+
+
+def response_signs(problems: list[DemoProblem], classes: list[str],
+                   attract: tuple[str, ...] | None = None) -> dict[str, float]:
+    """+1 (repel) or -1 (attract) per class.
+
+    With ``attract`` given, exactly those classes attract. Otherwise a class attracts when, over the
+    demonstrations that show only that class, the median of (demonstrated minimum distance to the
+    obstacle - the nominal rollout's minimum distance to it) is below ``-ATTRACT_THRESHOLD``: the
+    person went towards the object rather than away from it.
+    """
+    if attract is not None:
+        return {c: (-1.0 if c in attract else 1.0) for c in classes}
+    out = {}
+    for c in classes:
+        diffs = [min_clearance(p.target, p.positions[0]) - min_clearance(p.ref_p, p.positions[0])
+                 for p in problems if set(p.classes) == {c} and len(p.classes) == 1]
+        out[c] = -1.0 if diffs and float(np.median(diffs)) < -ATTRACT_THRESHOLD else 1.0
+    return out
+
+
+def learn(demos: list[Demonstration], options: LearnOptions | None = None,
+          progress: Progress | None = None, on_stage: Callable[[str], None] | None = None) -> Model:
+    """Learn a model from demonstrations (see the module docstring)."""
+    options = options or LearnOptions()
+    stage = on_stage or (lambda _msg: None)
+    t0 = time.perf_counter()
+    stage("nominal skill")
+    skill, curve = learn_skill(demos, options)
+    settings = settings_for(demos, options)
+    d = demos[0].dim
+    q = np.full(d, options.q)
+    problems = [demo_problem(dm, skill, settings) for dm in demos if not dm.is_nominal]
+    classes = sorted({c for p in problems for c in p.classes})
+    unknown = sorted(set(options.attract or ()) - set(classes))
+    if unknown:
+        raise InputError(f"attract: no demonstration shows class {', '.join(map(repr, unknown))} "
+                         f"(classes: {', '.join(classes) or 'none'})", field="attract")
+    signs = response_signs(problems, classes, options.attract)
+    standoffs = dict(options.standoff) if options.standoff is not None else catalogue_standoffs(classes)
+    standoffs = {c: float(standoffs.get(c, 0.0)) for c in classes}
+    problems = [with_standoffs(p, standoffs) for p in problems]
+    fitted: dict[str, ClassParams] = {}
+    report: dict = {"skill_seconds": round(time.perf_counter() - t0, 2), "classes": {}}
+    for name in classes:
+        own = [p for p in problems if set(p.classes) == {name}]
+        if not own:
+            continue
+        response = "attract" if signs[name] < 0 else "repel"
+        stage(f"class {name} ({response}): {len(own)} demonstrations")
+        layout = ParamLayout(d, (name,))
+        res: FitResult = fit(own, settings, layout, q, restarts=options.restarts, progress=progress,
+                             signs=signs)
+        fitted[name] = layout.unpack(res.theta, signs)[name]
+        report["classes"][name] = {"demonstrations": len(own), "response": response,
+                                   "standoff_m": standoffs[name], "rms_m": res.rms,
+                                   "evaluations": res.evaluations, "seconds": round(res.seconds, 2)}
+    missing = [c for c in classes if c not in fitted]
+    mixed = [p for p in problems if len(set(p.classes)) > 1]
+    if missing or mixed or (options.learn_q and problems):
+        stage(f"joint refinement of {', '.join(classes)} on {len(problems)} demonstrations")
+        layout = ParamLayout(d, tuple(classes), learn_q=options.learn_q)
+        init = {c: fitted.get(c, ClassParams(10.0 * signs[c], np.eye(d) * 0.02**2)) for c in classes}
+        theta, f = refine(problems, settings, layout, layout.pack(init, q), q, signs=signs, progress=progress,
+                          label="joint")
+        fitted = layout.unpack(theta, signs)
+        q = layout.q_diag(theta, q)
+        report["joint_rms_m"] = float(np.sqrt(f))
+    clearances = {c: [] for c in classes}
+    for dm in demos:
+        for o in dm.obstacles:
+            clearances[o.class_name].append(min_clearance(dm.x, np.array(o.position)))
+    for c in classes:
+        report["classes"].setdefault(c, {})["demonstrated_clearance_m"] = float(np.mean(clearances[c]))
+    repel = [c for c in classes if signs[c] > 0]
+    default_class = max(repel, key=lambda c: np.mean(clearances[c])) if repel else None
+    all_layout = ParamLayout(d, tuple(classes))
+    if problems and classes:
+        report["rms_m"] = float(np.sqrt(loss(problems, settings, all_layout, all_layout.pack(fitted), q,
+                                             signs=signs)))
+    report["seconds"] = round(time.perf_counter() - t0, 2)
+    report["skill"] = options.skill
+    report["denoise"] = options.denoise if len([x for x in demos if x.is_nominal]) >= 2 else "mean"
+    features = catalogue_features(classes)
+    for c, f in features.items():
+        report["classes"].setdefault(c, {})["feature"] = f
+    return Model(skill, d, curve.duration, settings, q, fitted, default_class, demos[0].frame, report,
+                 {c: v for c, v in standoffs.items() if v > 0}, {c: f for c, f in features.items() if f != "centre"})

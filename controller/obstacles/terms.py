@@ -1,0 +1,252 @@
+"""From perceived obstacles to the solver's obstacle terms, once per control step.
+
+Each obstacle (a class label, a position and optionally a detected size) is resolved in the class
+catalogue (unknown labels get the default class), given a
+:class:`~wary.controller.geometry.shapes.Shape`, and turned into a reward term for the solver's
+:class:`~wary.controller.problem.obstacle_set.ObstacleSet`. Every control step,
+:meth:`HorizonObstacles.build` takes the tool positions the previous plan predicts for the horizon
+and linearises the features there:
+
+* a Gaussian or keep-out term gets, per horizon step, the anchor of its shape-aware feature (the
+  nearest point of the geometry to the predicted position; see
+  :mod:`wary.controller.geometry.features`); the solver then evaluates the compiled kernel on
+  ``x - anchor`` in every iteration;
+* a ``KIND_QUADRATIC`` term (a third-party plugin's Python ``evaluate``) is evaluated once at the
+  predicted feature ``f0``; its gradient and PSD-projected Hessian fill ``quad_g``/``quad_H`` and
+  its anchor is the predicted position itself, so the solver's feature ``x - anchor`` is the offset
+  ``f - f0`` from the linearisation point, as :func:`wary.controller.problem.reward.obstacle_term` expects.
+
+No FCL call happens inside solver iterations: primitives are closed form and meshes take at most
+``fcl_budget`` FCL queries per step in total.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from wary.controller.base.checks import check_array, check_dim
+from wary.controller.base.errors import WaryError
+from wary.controller.geometry.collision import CollisionWorld, HorizonCheck, ToolModel
+from wary.controller.geometry.features import NearestPoints, anchors_from_nearest, radial_anchors
+from wary.controller.geometry.shapes import embed
+from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.path_frame import path_frames, to_world
+from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC
+
+if TYPE_CHECKING:
+    from wary.obstacle_classes.catalogue import ClassCatalogue
+
+# Below this value (cost units) a Gaussian term is negligible: the influence radius where exact
+# mesh distances stop being worth an FCL query.
+NEGLIGIBLE = 1e-6
+
+
+class PluginOutputError(WaryError, ValueError):
+    """A plugin's ``evaluate`` returned arrays of the wrong shape or non-finite values."""
+
+
+@dataclass(frozen=True)
+class SceneObstacle:
+    """One perceived obstacle.
+
+    Parameters
+    ----------
+    label: its class name (as perception reports it).
+    position: (d,) centre, m, in the arm base frame.
+    size: (3,) detected bounding-box extents, m, or None.
+    """
+
+    label: str
+    position: np.ndarray
+    size: np.ndarray | None = None
+
+
+def influence_radius(kind: int, weight: float, precision: np.ndarray, margin: float) -> float:
+    """Distance (m) from the anchor beyond which a term is negligible (np.inf if unknown)."""
+    if kind == KIND_GAUSSIAN:
+        lam = float(np.linalg.eigvalsh(precision).min())
+        ratio = abs(weight) / NEGLIGIBLE
+        return float(np.sqrt(np.log(ratio) / lam)) if ratio > 1.0 and lam > 0 else 0.0
+    if kind == KIND_KEEPOUT:
+        return float(margin)
+    return np.inf
+
+
+def psd_project(H: np.ndarray) -> np.ndarray:
+    """Nearest symmetric PSD matrices (n, d, d) of square matrices (n, d, d): negative eigenvalues clipped."""
+    S = 0.5 * (H + np.swapaxes(H, -1, -2))
+    w, V = np.linalg.eigh(S)
+    return np.einsum("...ij,...j,...kj->...ik", V, np.maximum(w, 0.0), V)
+
+
+class HorizonObstacles:
+    """Builds each control step's :class:`ObstacleSet` from scene obstacles, the class catalogue and the previous plan.
+
+    Parameters
+    ----------
+    obstacles: the scene's obstacles (n).
+    catalogue: a :class:`wary.obstacle_classes.catalogue.ClassCatalogue`.
+    dim: 2 or 3, the task's dimension.
+    horizon: H; :meth:`build` takes H+1 predicted positions.
+    fcl_budget: the most FCL queries per control step for mesh features (shared by all meshes).
+    tool: the tool's collision geometry, for :meth:`check`.
+    use_detected_size: let a detected bounding box give shape to classes without geometry.
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[SceneObstacle],
+        catalogue: ClassCatalogue,
+        dim: int,
+        horizon: int,
+        *,
+        fcl_budget: int = 24,
+        tool: ToolModel | None = None,
+        use_detected_size: bool = True,
+    ):
+        self.dim = check_dim("dim", dim)
+        self.horizon = int(horizon)
+        self.fcl_budget = int(fcl_budget)
+        self.obstacles = list(obstacles)
+        self.entries = [catalogue.resolve(o.label) for o in self.obstacles]
+        self.shapes = []
+        for ob, entry in zip(self.obstacles, self.entries, strict=True):
+            pos = check_array(f"obstacle {ob.label!r} position", ob.position, (dim,))
+            size = None
+            if ob.size is not None and use_detected_size:
+                size = check_array(f"obstacle {ob.label!r} size", ob.size, (3,))
+                if np.any(size <= 0):
+                    size = None  # an empty bounding box carries no shape information
+            self.shapes.append(entry.shape(pos, size))
+        self.terms = [e.term(dim) for e in self.entries]
+        self.frames = np.broadcast_to(np.eye(dim), (len(self.terms), dim, dim)).copy()
+        self.feature = [e.spec.feature for e in self.entries]
+        # centre and push features are anchored at (or across) the object's centre, not at its surface
+        self.centre_feature = np.array([f in ("centre", "push") for f in self.feature], bool)
+        # m behind the centre along the path frame's first axis; m to either side of it (push only)
+        self.standoff = np.array([e.spec.standoff if f in ("centre", "push") else 0.0
+                                  for e, f in zip(self.entries, self.feature, strict=True)], float)
+        self.catch = np.array([e.spec.catch if f == "push" else 0.0
+                               for e, f in zip(self.entries, self.feature, strict=True)], float)
+        n = len(self.entries)
+        self.kind = np.array([t.kind for t in self.terms], np.int64)
+        self.weight = np.array([t.weight for t in self.terms], float)
+        self.local_precision = np.array([t.precision for t in self.terms], float).reshape(n, dim, dim)
+        self.precision = self.local_precision.copy()
+        self.margin = np.array([t.margin for t in self.terms], float)
+        self.reach = np.array(
+            [influence_radius(t.kind, t.weight, t.precision, t.margin) for t in self.terms], float
+        )
+        self.nearest = NearestPoints(self.shapes)
+        margins = np.array([e.spec.safety_margin for e in self.entries], float)
+        checked = np.array([e.spec.collision_check for e in self.entries], bool)
+        self.world = CollisionWorld(self.shapes, margins, tool or ToolModel(), dim, checked=checked)
+        self.fcl_calls = 0
+
+    @property
+    def count(self) -> int:
+        return len(self.entries)
+
+    def move(self, index: int, position: np.ndarray) -> None:
+        """Move obstacle ``index`` to ``position`` (d,), m, keeping its FCL objects (no BVH rebuild).
+
+        Every FCL object sits at the identity in its obstacle's own frame, so a move only changes
+        the centre that tool positions are expressed against.
+        """
+        pos = check_array("position", position, (self.dim,))
+        shape = replace(self.shapes[index], centre=embed(pos))
+        self.shapes[index] = shape
+        self.obstacles[index] = replace(self.obstacles[index], position=pos)
+        self.nearest.shapes[index] = shape
+        self.world.move(index, shape.centre)
+
+    def orient(self, path: np.ndarray) -> None:
+        """Turn path-frame terms into the arm's axes along a nominal path (K+1, d), m.
+
+        Terms whose class gives its covariance in the path frame (``frame: path``) get the frame
+        of the nominal path where it passes the obstacle; world-frame terms are unchanged.
+        """
+        pos = np.array([s.centre[: self.dim] for s in self.shapes]).reshape(self.count, self.dim)
+        frames = path_frames(path, pos)
+        for o, term in enumerate(self.terms):
+            if term.frame == "path":
+                self.frames[o] = frames[o]
+                self.precision[o] = to_world(self.local_precision[o], frames[o])
+
+    def centre_anchors(self) -> np.ndarray:
+        """(n, d) m: each obstacle's centre, moved ``standoff`` behind it along its path frame's first axis."""
+        c = np.array([s.centre[: self.dim] for s in self.shapes], float).reshape(self.count, self.dim)
+        return c - self.standoff[:, None] * self.frames[:, :, 0]
+
+    def build(self, predicted: np.ndarray) -> ObstacleSet:
+        """The horizon's obstacle terms, linearised at predicted tool positions (H+1, d), m."""
+        H1, d = self.horizon + 1, self.dim
+        X0 = check_array("predicted", predicted, (H1, d))
+        P = embed(X0)
+        n = self.count
+        anchors = np.empty((H1, n, d))
+        quad_g = np.zeros((H1, n, d))
+        quad_H = np.zeros((H1, n, d, d))
+        meshes = [o for o, s in enumerate(self.shapes) if s.kind == "mesh" and not self.centre_feature[o]]
+        per_mesh = max(1, self.fcl_budget // max(1, len(meshes)))
+        calls = 0
+        centres = self.centre_anchors()
+        for o in range(n):
+            if self.centre_feature[o]:
+                a = np.broadcast_to(embed(centres[o]), (H1, 3))
+                if self.catch[o] > 0:  # push: the nearest point of the segment across the path
+                    e2 = embed(self.frames[o][:, 1])
+                    u = np.clip((P - a) @ e2, -self.catch[o], self.catch[o])
+                    a = a + u[:, None] * e2
+            else:
+                s, phi, c = self.nearest.horizon(o, P, float(self.reach[o]), per_mesh)
+                calls += c
+                if self.feature[o] == "radial":
+                    a = radial_anchors(P, phi, self.shapes[o].centre)
+                else:
+                    a = anchors_from_nearest(P, s, phi)
+            a = a[:, :d]
+            if self.kind[o] != KIND_QUADRATIC:
+                anchors[:, o] = a
+                continue
+            term = self.terms[o]
+            f0 = X0 - a
+            out = term.evaluate(np.ascontiguousarray(f0))
+            name = term.plugin.name if term.plugin is not None else "?"
+            try:
+                g = check_array(f"plugin {name!r} gradient", out[1], (H1, d))
+                Hq = check_array(f"plugin {name!r} Hessian", out[2], (H1, d, d))
+            except WaryError as exc:
+                raise PluginOutputError(str(exc)) from None
+            anchors[:, o] = X0
+            quad_g[:, o] = g
+            quad_H[:, o] = psd_project(Hq)
+        self.fcl_calls = calls
+        return ObstacleSet(self.kind, self.weight, self.precision, self.margin, anchors, quad_g, quad_H)
+
+    def obstacles_at(self, initial: np.ndarray) -> Callable[[int, np.ndarray | None], ObstacleSet]:
+        """An ``obstacles_at(k, previous_plan_X)`` for :func:`wary.controller.mpc.closed_loop.run`.
+
+        Parameters
+        ----------
+        initial: (H+1, d) positions to linearise at before there is a plan (e.g. the reference window), m.
+        """
+        first = check_array("initial", initial, (self.horizon + 1, self.dim))
+
+        def at(k: int, plan: np.ndarray | None) -> ObstacleSet:
+            return self.build(first if plan is None else predicted_from_plan(plan, self.dim))
+
+        return at
+
+    def check(self, positions: np.ndarray) -> HorizonCheck:
+        """FCL safety check of planned tool positions (H+1, d): first colliding step, minimum clearance."""
+        return self.world.check(positions)
+
+
+def predicted_from_plan(plan_X: np.ndarray, dim: int) -> np.ndarray:
+    """The previous plan's positions advanced one step (H+1, d): step h of the new horizon is h+1 of the old."""
+    p = np.asarray(plan_X, float)[:, :dim]
+    return np.concatenate([p[1:], p[-1:]], axis=0)

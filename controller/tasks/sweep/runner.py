@@ -1,0 +1,305 @@
+"""``wary sweep``: the sweeping task on the simulated da Vinci, through the whole stack, for many trials.
+
+1. **Learn** the model from the sweep demonstrations (``examples/sweep/demos``; cached, :mod:`.model`):
+   the nominal sweep, ``vase`` (repels) and ``crumb`` (attracts: inferred from the demonstrations,
+   see :func:`wary.controller.learning.pipeline.response_signs`; a ``push`` term with the built-in crumb's
+   standoff and catch).
+2. **Start** ``wary sim`` with the sweep scene (brush, pan, loose crumb and vase) and ``wary run``
+   with the model as processes, Zenoh peers on loopback, the same way ``wary demo`` does. One pair
+   serves every trial.
+3. **Each trial**, as an operator would: lift the brush (``move_cp``) 5 cm above the start, ask the
+   simulator to put the objects at new places near demonstrated ones (``<arm>/sim/place_objects``,
+   :mod:`.trials`), lower the brush onto the table at the start, send the dust pan goal on
+   ``controller/goal`` and wait for the controller to finish (``holding``, or ``stopped`` after
+   settling; a protective stop is a pause, not an end). If the controller stops for a transient
+   reason (the arm's state went stale, a tracking error: this 2-core machine is shared), the goal is
+   sent again from where the arm is, at most ``MAX_RESUMES`` times, and the trial reports it. Only
+   the controller moves the arm while it sweeps. The trial is scored from the simulator's
+   ``<arm>/sim/objects`` report: each crumb in the pan, every touch of the vase, how far the vase
+   moved, the time from the goal to the end.
+4. **Report** per trial and a summary (JSON with ``--json``), and optionally a top view of one trial
+   (:mod:`.figure`). Everything is shut down at the end, whatever happens.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from wary.controller.base.errors import WaryError
+from wary.controller.tasks.sweep.trials import (
+    ObjectPlacement,
+    TrialResult,
+    demonstrated_places,
+    sample_placements,
+    score,
+    summarise,
+)
+
+LIFT = 0.05  # m above the plane while the objects are placed
+PAUSE_PREFIXES = ("protective stop", "scene/obstacles: malformed")  # stopped, but the motion resumes
+ARRIVE_TOLERANCE = 0.001  # m, for move_cp onto the start
+TRANSIENT_PREFIXES = ("arm state stale", "tracking error")  # stops worth sending the goal again for
+MAX_RESUMES = 3
+GUI_STALE_AFTER = 0.25  # s, wary run --stale-after with --gui (default 0.05)
+
+
+class SweepError(WaryError):
+    """The sweep could not run (a process died, the arm did not come up); the message says what happened."""
+
+
+def examples_root() -> Path:
+    """The shipped ``examples/sweep`` folder of a source checkout."""
+    return Path(__file__).resolve().parents[2] / "examples" / "sweep"
+
+
+@dataclass
+class SweepOptions:
+    """Options of ``wary sweep``: what to run, how many trials, where the placements come from, outputs.
+
+    ``jitter``, ``min_gap``: m (:func:`.trials.sample_placements`). ``timeout``: s per stage.
+    ``plot``: a PNG of trial ``plot_trial`` (None: no figure).
+    """
+
+    demos: Path = field(default_factory=lambda: examples_root() / "demos")
+    scene: Path = field(default_factory=lambda: examples_root() / "scene.yaml")
+    trials: int = 10
+    seed: int = 0
+    gui: bool = False
+    jitter: float = 0.008
+    min_gap: float = 0.035
+    cache_root: Path | None = None
+    model: Path | None = None
+    plot: Path | None = None
+    plot_trial: int = 0
+    timeout: float = 30.0
+
+
+def _fail(msg: str, *procs) -> SweepError:
+    logs = [t for t in (p.log_tail() for p in procs) if t]
+    return SweepError(msg + ("\n" + "\n".join(logs) if logs else ""))
+
+
+def _terminal(status: dict | None, goals: int) -> bool:
+    if status is None or status["counts"]["goals"] < goals:
+        return False
+    state, reason = status["state"], status.get("reason", "")
+    if state in ("holding", "fault"):
+        return True
+    return state == "stopped" and not reason.startswith(PAUSE_PREFIXES)
+
+
+@dataclass
+class _Stack:
+    sim: object
+    ctl: object
+    client: object
+
+
+def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
+    """Run the trials; returns ``{"summary": ..., "trials": [...], ...}``. Raises :class:`SweepError`."""
+    from wary.controller.base.errors import InputError
+    from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
+    from wary.controller.formats.demonstrations import load_demo_dir
+    from wary.controller.formats.plane import plane_origin_of, to_base, to_plane
+    from wary.controller.formats.scene import load_scene
+    from wary.controller.tasks.sweep.client import SweepClient
+    from wary.controller.tasks.sweep.model import sweep_model
+
+    for path, what in ((opts.demos, "demonstrations folder"), (opts.scene, "scene file")):
+        if not Path(path).exists():
+            raise SweepError(f"{path}: the {what} is missing (wary sweep runs from a source checkout, "
+                             "or pass --demos/--scene)")
+    if opts.trials < 1:
+        raise InputError(f"expected at least one trial, got {opts.trials}", field="--trials")
+    scene = load_scene(opts.scene)
+    if scene.sweep is None:
+        raise InputError("not a sweeping-task scene (no sweep: section)", file=opts.scene, field="sweep")
+    origin = plane_origin_of(scene)
+    t0 = time.monotonic()
+    if opts.model is not None:
+        model_dir = Path(opts.model)
+    else:
+        model_dir, cached = sweep_model(opts.demos, opts.cache_root, on_stage=lambda s: say(f"  learning: {s}"))
+        say(f"model: {model_dir} ({'cached' if cached else f'learned in {time.monotonic() - t0:.0f} s'})")
+    places = demonstrated_places(load_demo_dir(opts.demos))
+    objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
+               if scene.sweep.object_for(o.class_name) is not None]
+    if not objects:
+        raise InputError("the scene has no loose objects to sweep", file=opts.scene, field="obstacles")
+    rng = np.random.default_rng(opts.seed)
+    start, goal = np.array(scene.start, float), np.array(scene.goal, float)
+    start3, goal3 = to_base(start, origin)[0], to_base(goal, origin)[0]
+    po = [str(v) for v in origin]
+    sim_port, ctl_port = free_tcp_port(), free_tcp_port()
+    sim = WaryProcess("sim", "--scene", str(opts.scene), "--plane-origin", *po, "--listen", loopback(sim_port),
+                      *(["--gui"] if opts.gui else []), name="sim")
+    # A PyBullet window (software OpenGL on this machine) takes a core: the arm's state then arrives
+    # late now and then, so with --gui the controller waits longer before calling it stale.
+    stale = ["--stale-after", str(GUI_STALE_AFTER)] if opts.gui else []
+    ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--listen", loopback(ctl_port),
+                      "--connect", loopback(sim_port), *stale, name="run")
+    client = None
+    results: list[TrialResult] = []
+    figure_data = None
+    try:
+        sim.start()
+        ctl.start()
+        client = SweepClient([loopback(sim_port), loopback(ctl_port)])
+        stack = _Stack(sim, ctl, client)
+        say("starting the simulator and the controller ...")
+        _wait_up(stack, opts.timeout)
+        if not client.enable_and_home(opts.timeout):
+            raise _fail(f"the arm did not enable and home: {client.state}", sim)
+        say(f"arm enabled and homed; {opts.trials} trial(s), seed {opts.seed}")
+        for k in range(opts.trials):
+            placements = sample_placements(rng, objects, places, start=start, jitter=opts.jitter,
+                                           min_gap=opts.min_gap)
+            res, data = _trial(stack, k, placements, origin, start3, goal3, opts, to_base, to_plane)
+            results.append(res)
+            if k == opts.plot_trial:
+                figure_data = data
+            say(_trial_line(res))
+    finally:
+        if client is not None:
+            client.close()
+        ctl_log = ctl.cleanup()
+        sim.cleanup()
+    summary = summarise(results)
+    doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
+           "scene": str(opts.scene), "seed": opts.seed, "jitter_m": opts.jitter}
+    if opts.plot is not None and figure_data is not None:
+        from wary.controller.tasks.sweep.figure import plot_trial
+
+        plot_trial(opts.plot, scene, figure_data, results[opts.plot_trial], model_dir)
+        doc["figure"] = str(opts.plot)
+        say(f"wrote {opts.plot}")
+    if any(r.end_state == "fault" for r in results):
+        say("controller log (last lines):\n" + "\n".join(ctl_log.splitlines()[-20:]))
+    return doc
+
+
+def _wait_up(stack: _Stack, timeout: float) -> None:
+    from wary.controller.client.controller import wait_until
+
+    c = stack.client
+    if not wait_until(lambda: c.pose is not None or not stack.sim.alive(), timeout) or not stack.sim.alive():
+        raise _fail("the simulator did not start", stack.sim)
+    if not wait_until(lambda: c.objects is not None, timeout):
+        raise _fail("the simulator publishes no sim/objects: is the scene a sweeping-task scene?", stack.sim)
+    if not wait_until(lambda: c.status is not None or not stack.ctl.alive(), timeout) or not stack.ctl.alive():
+        raise _fail("the controller did not start", stack.ctl)
+
+
+def _alive(stack: _Stack) -> None:
+    for p, what in ((stack.sim, "simulator"), (stack.ctl, "controller")):
+        if not p.alive():
+            raise _fail(f"the {what} exited", p)
+
+
+def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, start3, goal3, opts: SweepOptions,
+           to_base, to_plane) -> tuple[TrialResult, dict]:
+    from wary.controller.client.controller import wait_until
+
+    c = stack.client
+    up = np.array([0.0, 0.0, LIFT])
+    here = c.position()
+    if here[2] < start3[2] + LIFT - 0.002 and not c.move_to(here + up, ARRIVE_TOLERANCE, opts.timeout):
+        raise _fail(f"trial {k}: lifting the brush did not arrive (arm at {c.position()})", stack.sim)
+    if not c.move_to(start3 + up, ARRIVE_TOLERANCE, opts.timeout):
+        raise _fail(f"trial {k}: move_cp above the start did not arrive (arm at {c.position()})", stack.sim)
+    seq = k + 1
+    c.place(seq, {p.id: (to_base(p.xy, origin)[0], p.yaw) for p in placements})
+    if c.wait_placed(seq, opts.timeout) is None:
+        _alive(stack)
+        raise _fail(f"trial {k}: the simulator did not place the objects", stack.sim)
+    if not c.move_to(start3, ARRIVE_TOLERANCE, opts.timeout):
+        raise _fail(f"trial {k}: move_cp onto the start did not arrive (arm at {c.position()})", stack.sim)
+    if not wait_until(lambda: c.status is not None and c.status["arm_problem"] == "", 5.0):
+        raise _fail(f"trial {k}: the controller does not see a ready arm: {c.status and c.status['arm_problem']}",
+                    stack.ctl)
+    before = c.fresh_status() or c.status
+    pauses = before["counts"]["pauses"]
+    c.start_recording()
+    t_goal = time.monotonic()
+    resumes: list[str] = []
+    while True:
+        end, taken = _send_goal(stack, goal3, opts.timeout)
+        if taken is None:
+            raise _fail(f"trial {k}: the controller did not take the goal", stack.ctl)
+        reason = "" if end is None else end.get("reason", "")
+        if (end is not None and end["state"] == "stopped" and reason.startswith(TRANSIENT_PREFIXES)
+                and len(resumes) < MAX_RESUMES):
+            resumes.append(reason)
+            time.sleep(0.2)
+            continue
+        break
+    t_end = time.monotonic() - t_goal
+    path3 = c.stop_recording()
+    _alive(stack)
+    time.sleep(0.3)  # let the objects come to rest
+    report = c.fresh_objects()
+    if report is None:
+        raise _fail(f"trial {k}: no sim/objects report", stack.sim)
+    tool = to_plane(path3, origin) if len(path3) else np.zeros((0, 2))
+    if end is None:
+        state = (c.status or {}).get("state", "?")
+        reason = "timeout" if taken else f"goal rejected: {(c.status or {}).get('reason', '')}"
+    else:
+        state, reason = end["state"], end.get("reason", "")
+    res = score(k, placements, report, lambda p: to_plane(p, origin), time_s=t_end, end_state=state,
+                end_reason=reason, protective_stops=(c.status or before)["counts"]["pauses"] - pauses,
+                tool_path=tool)
+    res.resumes = resumes
+    if end is None:
+        res.error = reason
+    tracks = {p.id: to_plane(c.track(p.id), origin) if len(c.track(p.id)) else np.zeros((0, 2)) for p in placements}
+    return res, {"tool": tool, "tracks": tracks, "placements": placements, "report": report}
+
+
+def _send_goal(stack: _Stack, goal3: np.ndarray, timeout: float) -> tuple[dict | None, bool | None]:
+    """Send the goal; returns (the controller's final status or None on timeout, whether it took the goal).
+
+    ``taken`` is None when the controller neither accepted nor rejected the goal within 5 s.
+    """
+    from wary.controller.client.controller import wait_until
+
+    c = stack.client
+    now = c.fresh_status() or c.status
+    goals, rejected = now["counts"]["goals"], now["counts"]["rejected"]
+    c.send_goal(goal3)
+    if not wait_until(lambda: c.status["counts"]["goals"] > goals or c.status["counts"]["rejected"] > rejected, 5.0):
+        _alive(stack)
+        return None, None
+    if c.status["counts"]["goals"] <= goals:
+        return None, False
+    ok = wait_until(lambda: _terminal(c.status, goals + 1) or not stack.ctl.alive(), timeout, 0.005)
+    return (c.status if ok else None), True
+
+
+def _trial_line(r: TrialResult) -> str:
+    crumbs = ", ".join(f"{k} {'in the pan' if v else 'NOT in the pan'}" for k, v in r.crumbs_in_pan.items())
+    touches = r.vase_contacts
+    dist = "" if r.min_vase_distance_m is None else f", closest to the vase {1000 * r.min_vase_distance_m:.1f} mm"
+    end = r.end_state + (f" ({r.end_reason})" if r.end_reason else "")
+    return (f"trial {r.index:3d}: {crumbs}; vase touched {touches} steps, moved "
+            f"{1000 * max(r.vase_displacement_m.values(), default=0.0):.2f} mm{dist}; {r.time_s:.2f} s; {end}"
+            + (f"; goal sent again {len(r.resumes)}x after: {'; '.join(r.resumes)}" if r.resumes else "")
+            + (f"; ERROR {r.error}" if r.error else ""))
+
+
+def print_summary(doc: dict, say: Callable[[str], None] = print) -> None:
+    """The summary in words."""
+    s = doc["summary"]
+    say("")
+    say(f"{s['trials']} trials: crumb in the pan {s['crumb_in_pan']} ({100 * s['crumb_in_pan_rate']:.0f} %), "
+        f"vase touched in {s['trials_touching_vase']} ({s['vase_contact_steps']} physics steps), "
+        f"vase moved at most {1000 * (s['vase_displacement_max_m'] or 0):.2f} mm")
+    t = s["time_s"]
+    say(f"time per sweep {t['mean']:.2f} s (min {t['min']:.2f}, max {t['max']:.2f}); closest approach to a vase "
+        f"{1000 * (s['min_vase_distance_m'] or 0):.1f} mm (tool tip to axis); protective stops "
+        f"{s['protective_stops']}; end states {json.dumps(s['end_states'])}")

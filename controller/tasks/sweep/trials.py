@@ -1,0 +1,171 @@
+"""Trials of the sweeping task, without I/O: where the objects go, how a trial is scored, the summary.
+
+**Placements.** Each trial puts every loose object of the scene (the crumbs and the vase) near a
+place where an object of its class stood in a demonstration: one of those places at random, moved
+by up to ``jitter`` m in a random direction (uniform over the disc), turned by a random yaw. A
+draw is kept only if the objects stand at least ``min_gap`` m apart (centres) and at least
+``start_clearance`` m from the tool's start (the brush starts there), else drawn again.
+
+**Score.** A trial succeeds when every crumb ends in the pan (the simulator's ``in_pan``: centre
+over the pan's floor, resting on it) and nothing touched the vase (the simulator's touch counters
+since the placement: the brush, the arm, a crumb, the pan; the table it stands on is not counted).
+Positions are plane coordinates (m) unless named ``_base``; times s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from wary.controller.tasks.sweep.scene import CRUMB, VASE
+
+
+@dataclass(frozen=True)
+class ObjectPlacement:
+    """Where one loose object starts a trial: its id (as on ``scene/obstacles``), class, (x, y) m, yaw rad."""
+
+    id: str
+    cls: str
+    xy: np.ndarray
+    yaw: float
+
+
+def demonstrated_places(demos) -> dict[str, np.ndarray]:
+    """Per class, the (n, 2) positions (m) where its objects stood in the demonstrations."""
+    out: dict[str, list] = {}
+    for d in demos:
+        for o in d.obstacles:
+            out.setdefault(o.class_name, []).append(np.asarray(o.position, float)[:2])
+    return {c: np.array(v) for c, v in out.items()}
+
+
+def sample_placements(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
+                      places: Mapping[str, np.ndarray], *, start: np.ndarray, jitter: float = 0.008,
+                      min_gap: float = 0.035, start_clearance: float = 0.025,
+                      max_draws: int = 1000) -> list[ObjectPlacement]:
+    """Draw one trial's placements (see the module docstring).
+
+    Parameters
+    ----------
+    objects: (id, class) of every loose object. places: demonstrated positions per class (n, 2), m.
+    start: the tool's start (2,), m. jitter, min_gap, start_clearance: m.
+    """
+    for cid in {c for _, c in objects}:
+        if cid not in places or len(places[cid]) == 0:
+            raise ValueError(f"no demonstration shows an object of class {cid!r}: nowhere to place it")
+    start = np.asarray(start, float)
+    for _ in range(max_draws):
+        out = []
+        for oid, cls in objects:
+            base = places[cls][rng.integers(len(places[cls]))]
+            r = jitter * np.sqrt(rng.uniform())
+            a = rng.uniform(-np.pi, np.pi)
+            xy = base + r * np.array([np.cos(a), np.sin(a)])
+            out.append(ObjectPlacement(oid, cls, xy, float(rng.uniform(-np.pi, np.pi))))
+        pts = np.array([o.xy for o in out])
+        gaps = np.linalg.norm(pts[:, None] - pts[None], axis=2) + np.eye(len(out)) * 1e9
+        if np.all(gaps >= min_gap) and np.all(np.linalg.norm(pts - start, axis=1) >= start_clearance):
+            return out
+    raise ValueError(f"could not place {len(objects)} objects {min_gap} m apart in {max_draws} draws")
+
+
+@dataclass
+class TrialResult:
+    """One trial's outcome.
+
+    Parameters
+    ----------
+    index: trial number from 0. placements: id -> [x, y] m, plane coordinates, where it started.
+    crumbs_in_pan: id -> whether it ended in the pan. vase_touches: vase id -> {thing: physics steps}.
+    vase_displacement_m: vase id -> how far it moved (m). time_s: from the goal to the controller's end.
+    end_state, end_reason: the controller's final state (``holding``, ``stopped``, ...) and why.
+    protective_stops: pauses the controller made. min_vase_distance_m: closest the tool tip came to
+    a vase's axis (m). crumb_final: id -> [x, y] m where it ended. error: why the trial did not
+    finish (a timeout). resumes: the transient stops after which the goal was sent again.
+    """
+
+    index: int
+    placements: dict[str, list[float]]
+    crumbs_in_pan: dict[str, bool]
+    vase_touches: dict[str, dict[str, int]]
+    vase_displacement_m: dict[str, float]
+    time_s: float
+    end_state: str
+    end_reason: str = ""
+    protective_stops: int = 0
+    min_vase_distance_m: float | None = None
+    crumb_final: dict[str, list[float]] = field(default_factory=dict)
+    error: str = ""
+    resumes: list[str] = field(default_factory=list)
+
+    @property
+    def crumb_ok(self) -> bool:
+        return bool(self.crumbs_in_pan) and all(self.crumbs_in_pan.values())
+
+    @property
+    def vase_contacts(self) -> int:
+        return int(sum(sum(t.values()) for t in self.vase_touches.values()))
+
+    @property
+    def success(self) -> bool:
+        return self.crumb_ok and self.vase_contacts == 0 and not self.error
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d.update(success=self.success, crumb_ok=self.crumb_ok, vase_contacts=self.vase_contacts)
+        return d
+
+
+def score(index: int, placements: Sequence[ObjectPlacement], report: Mapping, to_plane, *, time_s: float,
+          end_state: str, end_reason: str = "", protective_stops: int = 0,
+          tool_path: np.ndarray | None = None) -> TrialResult:
+    """Score a trial from the simulator's final ``sim/objects`` report.
+
+    Parameters
+    ----------
+    report: the ``<arm>/sim/objects`` JSON document after the trial (see ``wary.sim.sweep``).
+    to_plane: maps base-frame points (n, 3) m to plane coordinates (n, 2) m.
+    tool_path: the measured tool tip (n, 2), m, plane coordinates, for the closest approach to the vase.
+    """
+    by_id = {o["id"]: o for o in report["objects"]}
+    start = {p.id: p for p in placements}
+    missing = sorted(set(start) - set(by_id))
+    if missing:
+        raise ValueError(f"sim/objects does not report {', '.join(missing)}")
+    crumbs = {p.id: bool(by_id[p.id]["in_pan"]) for p in placements if p.cls == CRUMB}
+    finals = {p.id: to_plane(np.array([by_id[p.id]["position"]]))[0] for p in placements}
+    vases = [p for p in placements if p.cls == VASE]
+    touches = {p.id: {k: int(v) for k, v in by_id[p.id]["touches"].items()} for p in vases}
+    moved = {p.id: float(np.linalg.norm(finals[p.id] - p.xy)) for p in vases}
+    closest = None
+    if tool_path is not None and len(tool_path) and vases:
+        closest = float(min(np.min(np.linalg.norm(tool_path - p.xy, axis=1)) for p in vases))
+    return TrialResult(index, {p.id: [round(float(v), 5) for v in p.xy] for p in placements}, crumbs, touches,
+                       moved, round(float(time_s), 3), end_state, end_reason, int(protective_stops), closest,
+                       {k: [round(float(v), 5) for v in finals[k]] for k in crumbs})
+
+
+def summarise(results: Sequence[TrialResult]) -> dict:
+    """The figures over all trials (counts, rates, worst cases)."""
+    n = len(results)
+    times = np.array([r.time_s for r in results], float) if n else np.zeros(0)
+    dist = [r.min_vase_distance_m for r in results if r.min_vase_distance_m is not None]
+    moved = [m for r in results for m in r.vase_displacement_m.values()]
+    return {
+        "trials": n,
+        "crumb_in_pan": sum(r.crumb_ok for r in results),
+        "crumb_in_pan_rate": round(sum(r.crumb_ok for r in results) / n, 4) if n else None,
+        "trials_touching_vase": sum(r.vase_contacts > 0 for r in results),
+        "vase_contact_steps": sum(r.vase_contacts for r in results),
+        "vase_displacement_max_m": round(max(moved), 6) if moved else None,
+        "successes": sum(r.success for r in results),
+        "success_rate": round(sum(r.success for r in results) / n, 4) if n else None,
+        "time_s": {"mean": round(float(times.mean()), 3), "min": round(float(times.min()), 3),
+                   "max": round(float(times.max()), 3)} if n else None,
+        "min_vase_distance_m": round(min(dist), 5) if dist else None,
+        "protective_stops": sum(r.protective_stops for r in results),
+        "goal_resent": sum(len(r.resumes) for r in results),
+        "end_states": {s: sum(r.end_state == s for r in results) for s in sorted({r.end_state for r in results})},
+        "errors": sum(bool(r.error) for r in results),
+    }
