@@ -22,9 +22,15 @@ test-fast: lint
 demo: $(STAMP)
 	$(VENV)/bin/wary demo
 
+# import-linter reads the package from disk; the installed layout (wary.controller = controller/, ...)
+# is rebuilt from symlinks under .venv so that it sees wary.controller, wary.obstacle_classes, wary.sim.
+LINT_ROOT := $(VENV)/lint-root
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/lint-imports
+	mkdir -p $(LINT_ROOT)/wary
+	ln -sfn $(CURDIR)/wary/__init__.py $(LINT_ROOT)/wary/__init__.py
+	for p in controller obstacle_classes sim; do ln -sfn $(CURDIR)/$$p $(LINT_ROOT)/wary/$$p; done
+	cd $(LINT_ROOT) && $(CURDIR)/$(VENV)/bin/lint-imports --no-cache $(CURDIR)/pyproject.toml
 
 $(VENV)/.bench-installed: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,bench]'

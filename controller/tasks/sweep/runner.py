@@ -54,7 +54,7 @@ class SweepError(WaryError):
 
 def examples_root() -> Path:
     """The shipped ``examples/sweep`` folder of a source checkout."""
-    return Path(__file__).resolve().parents[2] / "examples" / "sweep"
+    return Path(__file__).resolve().parents[3] / "examples" / "sweep"
 
 
 @dataclass
