@@ -142,3 +142,44 @@ def track(
     k, c = model.gains(total)
     x, v = integrate_linear(start, vel0, u, k, c, h)
     return Rollout(t=np.arange(k_out + 1) * dt, x=x[::sub].copy(), v=v[::sub].copy())
+
+
+class AttractorSkill:
+    """What the DMP and DS-GMR share: a demonstrated ``start``/``goal`` (d,) m and ``demo_duration``
+    s, and a rollout that tracks the model's attractor with its spring-damper (:func:`track`).
+
+    Subclasses define ``attractor(start, goal, duration, t)`` and ``gains(duration)``.
+    """
+
+    start: np.ndarray
+    demo_duration: float
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension d."""
+        return self.start.shape[0]
+
+    @property
+    def duration(self) -> float:
+        """Demonstrated duration, s."""
+        return self.demo_duration
+
+    def rollout(
+        self,
+        start: np.ndarray,
+        goal: np.ndarray,
+        duration: float,
+        dt: float,
+        *,
+        v0: np.ndarray | None = None,
+    ) -> Rollout:
+        """Track the attractor from ``start`` to ``goal``.
+
+        Parameters
+        ----------
+        start, goal: (d,) m.  duration: s; the motion is timed to K*dt, K = round(duration/dt).
+        dt: output sample spacing, s.  v0: (d,) initial velocity, m/s (default at rest).
+
+        Returns a ``Rollout`` with K+1 samples.
+        """
+        return track(self, start, goal, duration, dt, v0)

@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 from wary.controller.base.checks import check_dim
 from wary.controller.base.errors import ArrayCheckError, InputError
-from wary.controller.skill.base import Rollout, check_trajectory, track
+from wary.controller.skill.base import AttractorSkill, check_trajectory
 from wary.controller.skill.dicts import check_keys, read_array, read_float
 from wary.controller.skill.frames import similarity_between
 
@@ -34,7 +34,7 @@ GOAL_SCALINGS = ("similarity", "none")
 
 
 @dataclass(frozen=True)
-class DMP:
+class DMP(AttractorSkill):
     """A fitted discrete DMP; build it with ``DMP.fit`` or ``DMP.from_dict``.
 
     Attributes
@@ -60,15 +60,7 @@ class DMP:
 
     kind: ClassVar[str] = "dmp"
 
-    @property
-    def dim(self) -> int:
-        """Spatial dimension d."""
-        return self.start.shape[0]
 
-    @property
-    def duration(self) -> float:
-        """Demonstrated duration, s."""
-        return self.demo_duration
 
     @property
     def n_basis(self) -> int:
@@ -163,27 +155,6 @@ class DMP:
     def gains(self, duration: float) -> tuple[float, float]:
         """Return (stiffness alpha beta / tau^2 in 1/s^2, damping alpha / tau in 1/s)."""
         return self.alpha * self.beta / duration**2, self.alpha / duration
-
-    def rollout(
-        self,
-        start: np.ndarray,
-        goal: np.ndarray,
-        duration: float,
-        dt: float,
-        *,
-        v0: np.ndarray | None = None,
-    ) -> Rollout:
-        """Integrate the DMP from ``start`` to ``goal``.
-
-        Parameters
-        ----------
-        start, goal: (d,) m.  duration: s; the motion is timed to K*dt, K = round(duration/dt).
-        dt: output sample spacing, s.  v0: (d,) initial velocity, m/s (default at rest).
-
-        Returns a ``Rollout`` with K+1 samples; the last is at the goal to within the fit error
-        scaled by |S| (the forcing term has decayed to ``phase_end`` of its size).
-        """
-        return track(self, start, goal, duration, dt, v0)
 
     def to_dict(self) -> dict[str, Any]:
         """Return plain floats and lists (YAML-serialisable)."""

@@ -19,13 +19,13 @@ from typing import Any, ClassVar
 import numpy as np
 from wary.controller.base.checks import check_dim
 from wary.controller.base.errors import ArrayCheckError, InputError
-from wary.controller.skill.base import Rollout, check_trajectory, track
+from wary.controller.skill.base import AttractorSkill, check_trajectory
 from wary.controller.skill.dicts import check_keys, read_array, read_float
 from wary.controller.skill.frames import similarity_between
 
 
 @dataclass(frozen=True)
-class DSGMR:
+class DSGMR(AttractorSkill):
     """A fitted DS-GMR model; build it with ``DSGMR.fit`` or ``DSGMR.from_dict``.
 
     Attributes
@@ -47,15 +47,7 @@ class DSGMR:
 
     kind: ClassVar[str] = "dsgmr"
 
-    @property
-    def dim(self) -> int:
-        """Spatial dimension d."""
-        return self.start.shape[0]
 
-    @property
-    def duration(self) -> float:
-        """Demonstrated duration, s."""
-        return self.demo_duration
 
     @classmethod
     def fit(
@@ -134,24 +126,6 @@ class DSGMR:
         """Return (stiffness w^2 in 1/s^2, damping 2 w in 1/s), w = omega / duration."""
         w = self.omega / duration
         return w * w, 2.0 * w
-
-    def rollout(
-        self,
-        start: np.ndarray,
-        goal: np.ndarray,
-        duration: float,
-        dt: float,
-        *,
-        v0: np.ndarray | None = None,
-    ) -> Rollout:
-        """Track the attractor from ``start`` to ``goal``.
-
-        Parameters
-        ----------
-        start, goal: (d,) m.  duration: s; timed to K*dt, K = round(duration/dt).
-        dt: output sample spacing, s.  v0: (d,) initial velocity, m/s (default at rest).
-        """
-        return track(self, start, goal, duration, dt, v0)
 
     def to_dict(self) -> dict[str, Any]:
         """Return plain floats and lists (YAML-serialisable)."""
