@@ -8,16 +8,7 @@ from hypothesis import strategies as st
 from wary.controller.wire import codec
 from wary.controller.wire.errors import DecodeError
 
-from tests.support.fuzzing import fuzz_settings, mutated_bytes
-
-DECODERS = (
-    codec.decode_pose_stamped,
-    codec.decode_joint_state,
-    codec.decode_operating_state,
-    codec.decode_string_stamped,
-    codec.decode_detections,
-    codec.decode_string,
-)
+from tests.support.fuzzing import DECODERS, fuzz_settings, mutated_bytes
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 text = st.text(max_size=12)

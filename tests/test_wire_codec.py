@@ -12,6 +12,8 @@ from wary.controller.base.errors import InputError
 from wary.controller.wire import codec, keys
 from wary.controller.wire.errors import DecodeError
 
+from tests.support.fuzzing import DECODERS
+
 
 def test_pose_stamped_golden_bytes():
     msg = codec.PoseStamped([0.01, -0.02, -0.15], [0.0, 0.0, 0.0, 1.0], 1700000000.25, "PSM1_base")
@@ -100,14 +102,6 @@ def test_bad_payloads_raise_decode_error():
     assert codec.decode_pose_stamped(good + b"\x00\x00\x00").frame_id == "PSM1_base"
 
 
-DECODERS = [
-    codec.decode_pose_stamped,
-    codec.decode_joint_state,
-    codec.decode_operating_state,
-    codec.decode_string_stamped,
-    codec.decode_detections,
-    codec.decode_string,
-]
 
 VALID = [
     codec.encode_pose_stamped(codec.PoseStamped([1, 2, 3], stamp=1.0, frame_id="PSM1_base")),

@@ -42,15 +42,25 @@ def is_file(path: str | Path, *, file: str | Path | None = None, field: str | No
         raise InputError(f"unusable path {str(path)!r} ({exc})", file=file, field=field) from None
 
 
+def read_text(path: str | Path, what: str = "file") -> str:
+    """A UTF-8 text file's contents; a missing or unreadable file is an :class:`InputError` naming it.
+
+    Parameters
+    ----------
+    what: how the message calls the file ("file", "trajectory CSV", ...).
+    """
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{what} not found", file=path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {what} ({exc})", file=path) from None
+
+
 def read_yaml_mapping(path: str | Path) -> dict:
     """Load a YAML file whose top level must be a mapping; errors name the file and the line."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", file=path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read file ({exc})", file=path) from None
+    text = read_text(path)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -13,7 +13,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field
 from wary.controller.base.atomic import atomic_write_text
 from wary.controller.base.errors import InputError
-from wary.controller.base.validation import is_file, read_yaml_mapping, resolve_relative, validate_model
+from wary.controller.base.validation import is_file, read_text, read_yaml_mapping, resolve_relative, validate_model
 from wary.controller.formats.scene import ObstacleSpec
 
 HEADERS = {2: ["t", "x", "y"], 3: ["t", "x", "y", "z"]}
@@ -60,12 +60,7 @@ class Demonstration:
 
 def read_trajectory_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a ``t,x,y[,z]`` CSV into times (n,) and positions (n, d); errors name the line."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("trajectory CSV not found", file=path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read trajectory CSV ({exc})", file=path) from None
+    text = read_text(path, "trajectory CSV")
     reader = csv.reader(io.StringIO(text))
     try:
         rows = list(reader)

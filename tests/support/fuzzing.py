@@ -8,6 +8,17 @@ import struct
 
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
+from wary.controller.wire import codec
+
+#: Every decoder of a message the wire contract carries.
+DECODERS = (
+    codec.decode_pose_stamped,
+    codec.decode_joint_state,
+    codec.decode_operating_state,
+    codec.decode_string_stamped,
+    codec.decode_detections,
+    codec.decode_string,
+)
 
 
 def fuzz_settings(examples: int) -> settings:
