@@ -9,7 +9,7 @@ arbitrary constant (the clocks' offset) plus the transport delay.
 :meth:`StampFilter.check` gives each sample one verdict:
 
 ``INVALID``
-    a zero, negative or non-finite stamp (DESIGN: "a zero stamp means invalid data"): dropped.
+    a zero, negative or non-finite stamp (docs/wire.md: "a zero stamp means invalid data"): dropped.
 ``DUPLICATE``
     the stamp of one of the last ``memory`` accepted (or held) samples: a copy, dropped.
 ``OUT_OF_ORDER``

@@ -15,7 +15,7 @@ from wary.controller.base.errors import InputError
 #: Key styles :func:`key` knows.
 STYLES = ("bridge",)
 
-# Topics of the contract (DESIGN.md, "Wire contract"). Arm topics take the arm name first.
+# Topics of the contract (docs/wire.md, "The keys of the contract"). Arm topics take the arm name first.
 MEASURED_CP = "measured_cp"
 MEASURED_JS = "measured_js"
 SETPOINT_CP = "setpoint_cp"
