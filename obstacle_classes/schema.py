@@ -1,4 +1,4 @@
-"""The obstacle-class YAML schema (DESIGN.md "Files"), validated with pydantic.
+"""The obstacle-class YAML schema (docs/formats.md, "Obstacle classes"), validated with pydantic.
 
 ```yaml
 name: cat                  # the class label perception reports

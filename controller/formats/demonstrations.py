@@ -20,7 +20,7 @@ HEADERS = {2: ["t", "x", "y"], 3: ["t", "x", "y", "z"]}
 
 
 class DemonstrationFile(BaseModel):
-    """The YAML half of a demonstration (see DESIGN.md "Files")."""
+    """The YAML half of a demonstration (see docs/formats.md, "Demonstrations")."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
