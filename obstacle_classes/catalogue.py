@@ -12,7 +12,7 @@ A model's class replaces the reward (plugin and parameters) of the class it over
 leaves out (``geometry``, ``safety_margin``, ``feature``, ``collision_check``, ``standoff``,
 ``catch``) are inherited, so that a learned "cat" keeps the built-in cat's shape and margin for the collision check.
 
-The **default class** serves unknown labels (DESIGN.md "Safety model": the most conservative
+The **default class** serves unknown labels (docs/safety.md, "Unknown labels": the most conservative
 configured class). A model may name it in ``skill.yaml`` (key ``default_class``); otherwise it is
 the repulsive class with the largest ``reach + safety_margin``, where ``reach`` is the distance
 over which the class's term pushes the tool away (Gaussian: ``sqrt(lambda_max(R))``, the 1/e
