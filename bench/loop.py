@@ -5,7 +5,7 @@ Prints one JSON object. The simulator serves the cat/chair scene (``examples/pla
 cached one, learning it if needed); this process sends goals back and forth between the scene's
 start and goal for ``--seconds`` (default 60), so that the controller streams almost all the time.
 
-Figures (the first five are the budgets of DESIGN.md "Performance budgets"):
+Figures (rate, latency p99 and gap p99 have budgets: ``BUDGET`` below, README.md "Benchmarks"):
 
 * ``rate_hz``: ``servo_cp`` per second while streaming (the controller's own count);
 * ``latency_p50_ms``, ``latency_p99_ms``: ``measured_cp`` arrival -> ``servo_cp`` put, measured

@@ -1,4 +1,4 @@
-"""MPC benchmark: the default iLQR against the paper's L-BFGS reference on the DESIGN.md problem.
+"""MPC benchmark: the default iLQR against the paper's L-BFGS reference on the problem below.
 
 H = 30, dt = 0.02 s, 3-D, five Gaussian obstacles, hard limits on acceleration, velocity and a
 workspace box, a 300-step closed loop whose goal switches every 75 steps. Both solvers run the
