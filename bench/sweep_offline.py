@@ -30,7 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0):
     """One trial; returns (final sim/objects report, controller state, reason, time s, tool path (n, 2))."""
     from wary.controller.formats.plane import plane_origin_of, to_base, to_plane
-    from wary.controller.service.control import ArmSample, Controller, DetectionsSample, GoalSample, Inputs, PoseSample
+    from wary.controller.service.control import Controller
+    from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
     from wary.controller.service.settings import ServiceSettings
     from wary.controller.wire.codec import Detection
     from wary.sim import kinematics as kin

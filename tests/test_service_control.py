@@ -10,14 +10,10 @@ import pytest
 from wary.controller.formats.scene import load_scene
 from wary.controller.model.files import read_model
 from wary.controller.planning.plan import plan
-from wary.controller.service.control import (
-    HOLDING,
-    MOVING,
-    STOPPED,
-    ArmSample,
-    Controller,
-    nominal_duration,
-)
+from wary.controller.service.control import Controller
+from wary.controller.service.goals import nominal_duration
+from wary.controller.service.inputs import ArmSample
+from wary.controller.service.states import HOLDING, MOVING, STOPPED
 from wary.controller.wire.codec import Detection
 
 from tests.support.control_loop import PERIOD, IdealArm, Loop, scene_detections

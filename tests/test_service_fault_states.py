@@ -11,15 +11,9 @@ import dataclasses
 
 import numpy as np
 import pytest
-from wary.controller.service.control import (
-    HOLDING,
-    IDLE,
-    MOVING,
-    STOPPED,
-    ClockJumpEvent,
-    Inputs,
-    nominal_duration,
-)
+from wary.controller.service.goals import nominal_duration
+from wary.controller.service.inputs import ClockJumpEvent, Inputs
+from wary.controller.service.states import HOLDING, IDLE, MOVING, STOPPED
 
 from tests.support.control_loop import SCENES, Loop, scene_detections
 

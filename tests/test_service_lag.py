@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from wary.controller.service.control import HOLDING, STOPPED
 from wary.controller.service.lag import LagTracker, fit_lag
+from wary.controller.service.states import HOLDING, STOPPED
 
 from tests.support.control_loop import Loop
 

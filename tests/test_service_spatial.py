@@ -10,17 +10,10 @@ from wary.controller.model.files import read_model, write_model
 from wary.controller.model.types import ControllerSettings, Model
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
 from wary.controller.problem.limits import Limits
-from wary.controller.service.control import (
-    HOLDING,
-    STOPPED,
-    ArmSample,
-    Controller,
-    DetectionsSample,
-    GoalSample,
-    Inputs,
-    PoseSample,
-)
+from wary.controller.service.control import Controller
+from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
 from wary.controller.service.settings import ServiceSettings
+from wary.controller.service.states import HOLDING, STOPPED
 from wary.controller.skill import DMP
 from wary.controller.wire.codec import Detection
 from wary.obstacle_classes.catalogue import load_catalogue

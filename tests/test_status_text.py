@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from wary.controller.service.control import HOLDING, MOVING, STOPPED
+from wary.controller.service.states import HOLDING, MOVING, STOPPED
 from wary.controller.service.status_text import status_line
 from wary.controller.wire.codec import Detection
 

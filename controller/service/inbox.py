@@ -28,7 +28,6 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-from wary.controller.service.control import ArmSample, ClockJumpEvent, DetectionsSample, GoalSample, Inputs, PoseSample
 from wary.controller.service.freshness import (
     ACCEPT_JUMP,
     DROPPED,
@@ -38,6 +37,7 @@ from wary.controller.service.freshness import (
     SUSPECT,
     StampFilter,
 )
+from wary.controller.service.inputs import ArmSample, ClockJumpEvent, DetectionsSample, GoalSample, Inputs, PoseSample
 from wary.controller.wire import codec
 from wary.controller.wire.counters import Counters
 from wary.controller.wire.errors import DecodeError

@@ -95,9 +95,9 @@ class ServiceNode:
         t = time.perf_counter()
         codec.typestore()
         self.controller.warm_up()
+        runtime = self.controller.runtime
         log.info("model %s (%d-D, H=%d, dt=%g s, max_iter %d) ready in %.1f s", self.model_dir, model.dim,
-                 self.controller.horizon, self.controller.dt, self.controller.solver.max_iter,
-                 time.perf_counter() - t)
+                 runtime.horizon, runtime.dt, runtime.solver.max_iter, time.perf_counter() - t)
         try:
             self._open_wire(connect, listen, config_file)
         except BaseException:
@@ -152,72 +152,95 @@ class ServiceNode:
 
     def run(self, duration: float | None = None) -> None:
         """Run the control loop until :meth:`stop` (or ``duration`` s)."""
-        period = self.settings.period
-        status_period = 1.0 / self.settings.status_rate
-        inbox, ctl, fig = self.inbox, self.controller, self.figures
-        servo = self._servo
-        frame_id = self.frame_id
         previous_interval = sys.getswitchinterval()
         sys.setswitchinterval(2e-4)  # hand the GIL over quickly between the loop and the callbacks
         gc.collect()
         gc.freeze()  # the model, numba and Zenoh objects never need scanning again
         self.watcher.start()
-        t_end = None if duration is None else time.monotonic() + duration
-        last_tick = -1e9
-        last_driven = True
-        consumed = -1
-        changes = -1
-        next_status = 0.0
         try:
-            while not self._stop.is_set():
-                now = time.monotonic()
-                if t_end is not None and now >= t_end:
-                    break
-                fresh = inbox.pose_seq != consumed
-                since = now - last_tick
-                holdover = (HOLDOVER_AFTER_FRESH if last_driven else HOLDOVER) * period
-                if not ((fresh and since >= MIN_SPACING * period) or since >= holdover):
-                    if fresh:
-                        time.sleep(MIN_SPACING * period - since)
-                    else:
-                        inbox.wake.clear()
-                        if inbox.pose_seq == consumed:
-                            inbox.wake.wait(holdover - since)
-                    continue
-                staged = self.watcher.take_staged()
-                if staged is not None:
-                    ctl.offer_model(staged.model, staged.catalogue, staged.info())
-                inp = inbox.snapshot()
-                driven = inp.pose is not None and inp.pose.seq != consumed
-                if inp.pose is not None:
-                    consumed = inp.pose.seq
-                try:
-                    cmd = ctl.tick(inp, now)
-                except Exception as exc:  # a bug must not leave the arm streaming
-                    log.exception("tick failed")
-                    ctl.fault(f"{type(exc).__name__}: {exc}")
-                    cmd = None
-                if cmd is not None:
-                    servo.put(codec.encode_pose_stamped(
-                        codec.PoseStamped(cmd.position, cmd.orientation, time.time(), frame_id)))
-                    fig.sent(time.monotonic(), now, inp.pose.arrival if driven else None)
-                else:
-                    fig.stream_ended()
-                fig.tick(driven)
-                last_tick, last_driven = now, driven
-                if ctl.changes != changes or now >= next_status:
-                    changes = ctl.changes
-                    next_status = now + status_period
-                    self._publish_status(now)
+            self._loop(None if duration is None else time.monotonic() + duration)
         finally:
             sys.setswitchinterval(previous_interval)
             gc.unfreeze()
             # one last status, so that listeners see the service is no longer streaming
             try:
-                ctl.shutdown()
+                self.controller.shutdown()
                 self._publish_status(time.monotonic())
             except Exception:
                 pass
+
+    def _loop(self, t_end: float | None) -> None:
+        """Tick when due (see the module doc) until :meth:`stop` or ``t_end`` (s, monotonic); publish the status
+        on every change and at ``status_rate``."""
+        status_period = 1.0 / self.settings.status_rate
+        ctl = self.controller
+        last_tick = -1e9
+        last_driven = True
+        consumed = -1
+        changes = -1
+        next_status = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if t_end is not None and now >= t_end:
+                break
+            if not self._due(now, last_tick, last_driven, consumed):
+                continue
+            driven, consumed = self._tick(now, consumed)
+            last_tick, last_driven = now, driven
+            if ctl.changes != changes or now >= next_status:
+                changes = ctl.changes
+                next_status = now + status_period
+                self._publish_status(now)
+
+    def _due(self, now: float, last_tick: float, last_driven: bool, consumed: int) -> bool:
+        """True when a tick is due at ``now`` (s); else wait (sleep, or on the next ``measured_cp``) and say False.
+
+        ``last_tick`` s and ``last_driven``: the last tick, and whether a new sample drove it;
+        ``consumed``: the ``measured_cp`` sequence number it used.
+        """
+        period = self.settings.period
+        inbox = self.inbox
+        fresh = inbox.pose_seq != consumed
+        since = now - last_tick
+        holdover = (HOLDOVER_AFTER_FRESH if last_driven else HOLDOVER) * period
+        if (fresh and since >= MIN_SPACING * period) or since >= holdover:
+            return True
+        if fresh:
+            time.sleep(MIN_SPACING * period - since)
+        else:
+            inbox.wake.clear()
+            if inbox.pose_seq == consumed:
+                inbox.wake.wait(holdover - since)
+        return False
+
+    def _tick(self, now: float, consumed: int) -> tuple[bool, int]:
+        """One tick at ``now`` (s): a staged model offered, the controller ticked, its setpoint sent.
+
+        Returns whether a new ``measured_cp`` drove it, and the sequence number of the one it used
+        (``consumed`` when none arrived).
+        """
+        ctl, fig = self.controller, self.figures
+        staged = self.watcher.take_staged()
+        if staged is not None:
+            ctl.offer_model(staged.model, staged.catalogue, staged.info())
+        inp = self.inbox.snapshot()
+        driven = inp.pose is not None and inp.pose.seq != consumed
+        if inp.pose is not None:
+            consumed = inp.pose.seq
+        try:
+            cmd = ctl.tick(inp, now)
+        except Exception as exc:  # a bug must not leave the arm streaming
+            log.exception("tick failed")
+            ctl.fault(f"{type(exc).__name__}: {exc}")
+            cmd = None
+        if cmd is not None:
+            self._servo.put(codec.encode_pose_stamped(
+                codec.PoseStamped(cmd.position, cmd.orientation, time.time(), self.frame_id)))
+            fig.sent(time.monotonic(), now, inp.pose.arrival if driven else None)
+        else:
+            fig.stream_ended()
+        fig.tick(driven)
+        return driven, consumed
 
     def close(self) -> None:
         """Undeclare everything, stop the planner and watcher threads, close the session (if this node opened it)."""

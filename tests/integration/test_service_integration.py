@@ -26,7 +26,7 @@ from wary.controller.formats.scene import Scene, load_scene
 from wary.controller.model.files import read_model
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
 from wary.controller.planning.plan import plan
-from wary.controller.service.control import nominal_duration
+from wary.controller.service.goals import nominal_duration
 from wary.controller.wire import codec
 from wary.controller.wire.errors import DecodeError
 from wary.obstacle_classes.catalogue import load_catalogue

@@ -6,14 +6,8 @@ import bisect
 
 import numpy as np
 from wary.controller.model.files import read_model
-from wary.controller.service.control import (
-    ArmSample,
-    Controller,
-    DetectionsSample,
-    GoalSample,
-    Inputs,
-    PoseSample,
-)
+from wary.controller.service.control import Controller
+from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
 from wary.controller.service.settings import ServiceSettings
 from wary.controller.wire.codec import Detection
 from wary.obstacle_classes.catalogue import load_catalogue

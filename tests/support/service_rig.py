@@ -8,7 +8,7 @@ from wary.controller.client.controller import ControllerClient, wait_until
 from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
 from wary.controller.formats.plane import DEFAULT_PLANE_ORIGIN, to_base, to_plane
 from wary.controller.model.files import read_model
-from wary.controller.service.control import nominal_duration
+from wary.controller.service.goals import nominal_duration
 from wary.sim.launch import SimProcess
 
 ORIGIN = np.array(DEFAULT_PLANE_ORIGIN)

@@ -1,0 +1,175 @@
+"""The controller's state machine: the states, what is in progress, and the transitions.
+
+The states, as ``controller/status`` and the log show them (:class:`State`, a ``str`` enum):
+
+* ``idle``     no goal yet;
+* ``moving``   a goal accepted: its nominal rolls out, or setpoints stream toward it;
+* ``holding``  at the goal (or the goal was where the tool already was): the arm holds;
+* ``stopped``  with the reason: a goal rejected, a motion stopped (a new goal is needed), or a
+  motion paused (protective stop, perception; it resumes by itself);
+* ``fault``    an internal error in a tick (a new goal tries again).
+
+The transitions (:class:`StateMachine`)::
+
+    any     --reject-->  stopped   a goal that cannot be reached; nothing in progress
+    any     --hold---->  holding   a goal where the tool already is
+    any     --plan---->  moving    a goal accepted (a stream in progress keeps going)
+    moving  --start--->  moving    the nominal is ready: the motion starts
+    moving  --resume-->  moving    setpoints stream from rest (first, or after a pause)
+    moving  --pause--->  stopped   the motion is kept and resumes when its cause is gone
+    moving  --arrive-->  holding   at the goal, at rest
+    any     --stop---->  stopped   the motion is dropped: a new goal is needed
+    any     --fault--->  fault     the motion is dropped after an internal error
+"""
+
+from __future__ import annotations
+
+import logging
+from enum import StrEnum
+
+import numpy as np
+from wary.controller.service.motion import Motion, PendingGoal, Stream
+from wary.controller.skill import Rollout
+
+log = logging.getLogger("wary.service")
+
+
+class State(StrEnum):
+    """The controller's state; its value is the string ``controller/status`` and the log show."""
+
+    IDLE = "idle"
+    MOVING = "moving"
+    HOLDING = "holding"
+    STOPPED = "stopped"
+    FAULT = "fault"
+
+
+IDLE, MOVING, HOLDING, STOPPED, FAULT = State.IDLE, State.MOVING, State.HOLDING, State.STOPPED, State.FAULT
+STATES = tuple(State)
+
+
+class StateMachine:
+    """The state with its reason, what is in progress, and the transitions between states.
+
+    In progress: ``pending`` (an accepted goal whose nominal rolls out), ``motion`` (toward the
+    goal), ``stream`` (setpoints streaming without a break; None while planning, paused or stopped).
+    ``arrived`` is the motion that reached the goal and ``time_to_goal`` its time (s), for the status.
+    ``changes`` is bumped on everything the node should publish.
+
+    Parameters
+    ----------
+    counts: the controller's event counts; the transitions bump ``rejected``, ``stops``, ``pauses``,
+        ``faults`` and ``arrivals``.
+    """
+
+    def __init__(self, counts: dict[str, int]):
+        self.counts = counts
+        self.state = State.IDLE
+        self.reason = ""
+        self.changes = 0
+        self.pending: PendingGoal | None = None
+        self.motion: Motion | None = None
+        self.stream: Stream | None = None
+        self.arrived: Motion | None = None
+        self.time_to_goal: float | None = None
+
+    @property
+    def busy(self) -> bool:
+        """True while a nominal rolls out, a motion is under way or setpoints stream."""
+        return self.motion is not None or self.pending is not None or self.stream is not None
+
+    def changed(self) -> None:
+        """Something the status shows changed besides the state (a goal, a model, a clock jump)."""
+        self.changes += 1
+
+    def enter(self, state: State, reason: str = "") -> None:
+        """Go to ``state`` with ``reason``: logged when the state changes or a reason is given."""
+        if state != self.state or reason != self.reason:
+            if state != self.state or reason:
+                log.info("%s%s", state, f": {reason}" if reason else "")
+            self.state, self.reason = state, reason
+            self.changes += 1
+
+    def _drop(self) -> None:
+        self.motion = None
+        self.pending = None
+        self.stream = None
+
+    # ------------------------------------------------------------------------------ a new goal
+
+    def new_goal(self) -> None:
+        """A goal arrived: its time to goal is unknown and the last arrival is no longer shown."""
+        self.time_to_goal = None
+        self.arrived = None
+        self.changes += 1
+
+    def reject(self, why: str) -> None:
+        """The goal cannot be reached (``why``): nothing is in progress any more."""
+        self.counts["rejected"] += 1
+        self._drop()
+        self.enter(State.STOPPED, f"goal rejected: {why}")
+
+    def hold(self) -> None:
+        """The goal is where the tool already is (no stream in progress): nothing to do."""
+        self.motion = None
+        self.pending = None
+        self.time_to_goal = 0.0
+        self.enter(State.HOLDING)
+
+    def plan(self, pending: PendingGoal) -> None:
+        """A goal is accepted and its nominal requested; a stream in progress keeps going meanwhile."""
+        self.pending = pending
+        self.enter(State.MOVING)
+
+    def start(self, nominal: Rollout) -> Motion:
+        """The pending goal's ``nominal`` is ready: its motion starts (and keeps the replaced one's distances)."""
+        pg, previous = self.pending, self.motion
+        self.pending = None
+        self.motion = Motion(pg.goal, pg.goal_base, pg.start, nominal, pg.duration, pg.accepted_at, pg.orientation,
+                             min_distance={} if previous is None else previous.min_distance)
+        if self.stream is not None:
+            self.stream.U = np.zeros_like(self.stream.U)  # the old plan chased the old goal
+        return self.motion
+
+    # ------------------------------------------------------------------------------ the motion
+
+    def resume(self, stream: Stream) -> None:
+        """Setpoints stream from rest (the motion's first, or after a pause)."""
+        self.stream = stream
+        if self.motion.paused:
+            log.info("path clear: resuming")
+            self.motion.paused = ""
+        self.enter(State.MOVING)
+
+    def pause(self, reason: str) -> None:
+        """Stop streaming but keep the motion: it resumes, from rest, once ``reason`` is gone."""
+        mo = self.motion
+        assert mo is not None
+        if not mo.paused:
+            self.counts["pauses"] += 1
+        mo.paused = reason
+        self.stream = None
+        self.enter(State.STOPPED, reason)
+
+    def arrive(self, now: float) -> None:
+        """At the goal at time ``now`` (s): streaming ends and the arm holds."""
+        mo = self.motion
+        self.time_to_goal = now - mo.accepted_at
+        self.counts["arrivals"] += 1
+        self.stream = None
+        self.arrived = mo
+        self.motion = None
+        log.info("at the goal after %.2f s", self.time_to_goal)
+        self.enter(State.HOLDING)
+
+    def stop(self, reason: str) -> None:
+        """Drop the motion for ``reason``: a new goal is needed."""
+        self._drop()
+        self.counts["stops"] += 1
+        self.enter(State.STOPPED, reason)
+
+    def fault(self, reason: str) -> None:
+        """Drop everything after an internal error (``reason``)."""
+        self._drop()
+        self.counts["faults"] += 1
+        self.enter(State.FAULT, reason)
