@@ -43,8 +43,10 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+from wary.controller.model.types import Model
+from wary.controller.service.frames import TaskFrame
 from wary.controller.service.goals import fmt_mm, goal_problem, nominal_duration, tool_problem
-from wary.controller.service.inputs import ClockJumpEvent, Inputs, arm_problem
+from wary.controller.service.inputs import ArmSample, ClockJumpEvent, Inputs, arm_problem
 from wary.controller.service.lag import LagTracker
 from wary.controller.service.model_swap import ModelRuntime, ModelSwap
 from wary.controller.service.motion import Motion, PendingGoal, Stream
@@ -54,6 +56,7 @@ from wary.controller.service.planner import InlinePlanner, RolloutRequest
 from wary.controller.service.settings import ServiceSettings
 from wary.controller.service.states import State, StateMachine
 from wary.controller.service.status import controller_status
+from wary.obstacle_classes.catalogue import ClassCatalogue
 
 log = logging.getLogger("wary.service")
 
@@ -74,7 +77,7 @@ class Controller:
         (at once, in the tick); the node uses a :class:`~.planner.ThreadPlanner`.
     """
 
-    def __init__(self, model, catalogue, settings: ServiceSettings, planner=None):
+    def __init__(self, model: Model, catalogue: ClassCatalogue, settings: ServiceSettings, planner=None):
         self.planner = planner if planner is not None else InlinePlanner(model.skill)
         self.settings = settings
         self.counts = dict.fromkeys(COUNTS, 0)
@@ -87,14 +90,14 @@ class Controller:
         self.goal_base: np.ndarray | None = None
         self.goal_task: np.ndarray | None = None
         self.position: np.ndarray | None = None
-        self.arm = None
+        self.arm: ArmSample | None = None
         self.arm_problem = "no measured_cp received yet"
         self.pose_age = float("inf")
         self.last_clock_jump: dict | None = None
         self._goal_seq = -1
         self._jump_seq = -1
 
-    # ------------------------------------------------------------------------------ what the node and tests read
+    # ------------------------------------------------------------------------------ read only: state, motion, model
 
     @property
     def state(self) -> State:
@@ -127,7 +130,7 @@ class Controller:
         return self.machine.stream
 
     @property
-    def model(self):
+    def model(self) -> Model:
         """The model in use."""
         return self.runtime.model
 
@@ -137,7 +140,7 @@ class Controller:
         return self.runtime.dt
 
     @property
-    def frame(self):
+    def frame(self) -> TaskFrame:
         """The task frame (:class:`~.frames.TaskFrame`)."""
         return self.runtime.frame
 
@@ -148,14 +151,14 @@ class Controller:
 
     # ------------------------------------------------------------------------------ model hot-swap
 
-    def _use_model(self, model, catalogue) -> None:
+    def _use_model(self, model: Model, catalogue: ClassCatalogue) -> None:
         """Take ``model`` and its class catalogue: everything that depends on them is rebuilt."""
         self.runtime = ModelRuntime.build(model, catalogue, self.settings)
         self.planner.skill = model.skill
         self.pipeline.use(self.runtime)
         self._obstacles_seq = -1  # the next tick gives the new tracker the current obstacles
 
-    def offer_model(self, model, catalogue, info: dict | None = None) -> None:
+    def offer_model(self, model: Model, catalogue: ClassCatalogue, info: dict | None = None) -> None:
         """A new model (a changed model directory): installed at the next goal that arrives while no
         motion is in progress (never mid-motion); a later offer replaces an earlier one."""
         self.swap.offer(model, catalogue, info)

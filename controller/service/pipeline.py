@@ -39,6 +39,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+from wary.controller.mpc.solution import Solution
 from wary.controller.service.estimator import StateEstimator
 from wary.controller.service.goals import fmt_mm
 from wary.controller.service.inputs import Inputs
@@ -216,7 +217,7 @@ class TickPipeline:
 
     # ------------------------------------------------------------------------------ solve, check
 
-    def solve(self, start: SolveStart, mo: Motion):
+    def solve(self, start: SolveStart, mo: Motion) -> Solution | None:
         """One iLQR solve toward the nominal's window at the motion's progress time; None (a fault) if not finite."""
         rt = self.rt
         rp, rv = reference_at(mo.nominal.x, mo.nominal.v, rt.dt, mo.progress, rt.horizon)
@@ -228,7 +229,7 @@ class TickPipeline:
         self.last_iterations = sol.iterations
         return sol
 
-    def check(self, sol) -> bool:
+    def check(self, sol: Solution) -> bool:
         """The planned horizon against every obstacle: False after a protective stop (a contact within the window)."""
         rt = self.rt
         check = rt.tracker.check(sol.X[:, :rt.dim])
@@ -246,7 +247,7 @@ class TickPipeline:
 
     # ------------------------------------------------------------------------------ emit
 
-    def emit(self, start: SolveStart, sol, m: np.ndarray, tool_base: np.ndarray, now: float) -> Command:
+    def emit(self, start: SolveStart, sol: Solution, m: np.ndarray, tool_base: np.ndarray, now: float) -> Command:
         """The setpoint one tick ahead on the plan ``sol``, clamped, in the base frame.
 
         ``m`` (d,) m and ``tool_base`` (3,) m: the measured position (task, base frame), where a new
@@ -270,7 +271,7 @@ class TickPipeline:
         return Command(self.rt.frame.to_base(out.position, st.z if d == 2 else None), self.machine.motion.orientation,
                        out.clamped)
 
-    def _start_stream(self, m: np.ndarray, tool_base: np.ndarray, now: float, sol) -> Stream:
+    def _start_stream(self, m: np.ndarray, tool_base: np.ndarray, now: float, sol: Solution) -> Stream:
         est = StateEstimator(self.lag_in_use, self.settings.filter_time)
         est.reset(m, now)
         self.lag.reset(m, now)
