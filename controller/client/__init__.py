@@ -2,7 +2,10 @@
 
 * :mod:`.controller` :class:`~.controller.ControllerClient`: a plain Zenoh client of the controller
   and the arm (operator commands, tasks, tests, benchmarks);
+* :mod:`.recorder`   :func:`~.recorder.record_demonstration`: an arm's ``measured_cp`` and the
+  obstacles into a demonstration (``wary record``);
 * :mod:`.processes`  ``wary <command>`` as a child process group, always cleaned up.
 
-Speaks only the wire contract; imports :mod:`wary.controller.wire` and the base layer.
+Speaks only the wire contract; imports :mod:`wary.controller.wire`, the data formats (the recorder
+writes demonstrations) and the base layer.
 """

@@ -47,7 +47,7 @@ class ControllerClient:
     namespace: the key prefix of a bridge or controller started with ``--namespace``.
     """
 
-    def __init__(self, endpoints: Sequence[str], arm: str = "PSM1", obstacles_key: str = keys.SCENE_OBSTACLES,
+    def __init__(self, endpoints: Sequence[str], arm: str = keys.DEFAULT_ARM, obstacles_key: str = keys.SCENE_OBSTACLES,
                  config_file=None, namespace: str | None = None):
         import zenoh
         from wary.controller.wire.session import open_session

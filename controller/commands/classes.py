@@ -5,17 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 
+from wary.controller.commands import options
 
-def add_parser(subparsers) -> None:
-    p = subparsers.add_parser(
-        "classes",
-        help="list obstacle classes and plugins",
-        description="List the obstacle classes the controller knows (built-in, from plugins, from a model), "
-        "where each comes from, its parameters, and the default class used for unknown labels.",
-    )
+
+def add_parser(sub) -> None:
+    """Register ``wary classes``."""
+    p = options.add_command(sub, "classes", run, "list obstacle classes and plugins", """
+        List the obstacle classes the controller knows (built-in, from plugins, from a model), where each comes
+        from, its parameters, and the default class used for unknown labels.
+        """)
     p.add_argument("--model", metavar="DIR", help="a model directory written by `wary learn`")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    p.set_defaults(func=run)
 
 
 def describe(catalogue, registry) -> dict:

@@ -16,33 +16,23 @@ import json
 import sys
 import time
 
-from wary.controller.commands.operator_args import (
-    add_client_arguments,
-    add_target_arguments,
-    open_client,
-    target_from_args,
-    where,
-)
+from wary.controller.commands import options
 
 
-def add_parser(subparsers) -> None:
+def add_parser(sub) -> None:
     """Register ``wary goal``."""
-    p = subparsers.add_parser(
-        "goal",
-        help="send the controller a goal (controller/goal) and optionally wait for the outcome",
-        description=(
-            "Send a goal position (m, in <arm>_base) to a running 'wary run' and print how the "
-            "controller took it; with --wait, follow the motion to its end. Exit 0: taken (or, "
-            "with --wait, reached); 1: rejected, stopped or no controller answered."
-        ),
-    )
-    add_target_arguments(p, "goal")
+    summary = "send the controller a goal (controller/goal) and optionally wait for the outcome"
+    p = options.add_command(sub, "goal", run, summary, """
+        Send a goal position (m, in <arm>_base) to a running 'wary run' and print how the controller took it;
+        with --wait, follow the motion to its end. Exit 0: taken (or, with --wait, reached); 1: rejected,
+        stopped or no controller answered.
+        """)
+    options.add_target_arguments(p, "goal")
     p.add_argument("--wait", action="store_true", help="follow the motion until it ends")
-    p.add_argument("--timeout", type=float, default=30.0, metavar="S",
-                   help="give up after S seconds (default 30; also the wait for a first status)")
+    options.add_timeout_option(p, 30.0, "give up after S seconds (default %(default)g; also the wait for a first "
+                                        "status)")
     p.add_argument("--json", action="store_true", help="print the final controller/status as JSON")
-    add_client_arguments(p)
-    p.set_defaults(func=run)
+    options.add_client_options(p)
 
 
 def _same_goal(doc: dict, goal) -> bool:
@@ -51,19 +41,17 @@ def _same_goal(doc: dict, goal) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.base.errors import InputError
     from wary.controller.client.controller import motion_ended, wait_until
     from wary.controller.service.status_text import status_line
 
-    if args.timeout <= 0:
-        raise InputError("expected a positive number of seconds", field="--timeout")
-    goal = target_from_args(args)
-    client = open_client(args)
+    options.timeout_from_args(args)
+    goal = options.target_from_args(args)
+    client = options.client_from_args(args)
     try:
         t_end = time.monotonic() + args.timeout
         if not wait_until(lambda: client.status is not None, args.timeout):
             print(f"wary goal: no controller/status within {args.timeout:g} s: is wary run reachable "
-                  f"({where(args)})?", file=sys.stderr)
+                  f"({options.network_where(args)})?", file=sys.stderr)
             return 1
         before = client.status
         client.send_goal(goal)

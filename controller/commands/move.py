@@ -14,44 +14,34 @@ from __future__ import annotations
 import argparse
 import sys
 
-from wary.controller.commands.operator_args import (
-    add_client_arguments,
-    add_target_arguments,
-    open_client,
-    target_from_args,
-    where,
-)
+from wary.controller.commands import options
 
 
-def add_parser(subparsers) -> None:
+def add_parser(sub) -> None:
     """Register ``wary move``."""
-    p = subparsers.add_parser(
-        "move",
-        help="move the arm with its own move_cp (e.g. onto the task plane), optionally enabling and homing it",
-        description=("Send <arm>/move_cp and wait until the arm is there. The arm's own trajectory "
-                     "generator moves it; obstacles are not avoided."),
-    )
-    add_target_arguments(p, "target")
+    summary = "move the arm with its own move_cp (e.g. onto the task plane), optionally enabling and homing it"
+    p = options.add_command(sub, "move", run, summary, """
+        Send <arm>/move_cp and wait until the arm is there. The arm's own trajectory generator moves it;
+        obstacles are not avoided.
+        """)
+    options.add_target_arguments(p, "target")
     p.add_argument("--home", action="store_true", help="enable and home the arm first")
     p.add_argument("--tolerance", type=float, default=5e-4, metavar="M", help="arrival tolerance, m (default 0.0005)")
-    p.add_argument("--timeout", type=float, default=30.0, metavar="S", help="give up after S seconds (default 30)")
-    add_client_arguments(p)
-    p.set_defaults(func=run)
+    options.add_timeout_option(p, 30.0, "give up after S seconds (default %(default)g)")
+    options.add_client_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    from wary.controller.base.errors import InputError
     from wary.controller.client.controller import wait_until
 
-    target = target_from_args(args)
-    for name, value in (("--tolerance", args.tolerance), ("--timeout", args.timeout)):
-        if not value > 0:
-            raise InputError(f"expected a positive number, got {value}", field=name)
-    client = open_client(args)
+    target = options.target_from_args(args)
+    options.check_positive(args.tolerance, "--tolerance")
+    options.timeout_from_args(args)
+    client = options.client_from_args(args)
     try:
         if not wait_until(lambda: client.pose is not None, min(args.timeout, 10.0)):
             print(f"wary move: no {args.arm}/measured_cp: is the arm reachable "
-                  f"({where(args)})?", file=sys.stderr)
+                  f"({options.network_where(args)})?", file=sys.stderr)
             return 1
         if args.home and not client.enable_and_home(args.timeout):
             print(f"wary move: the arm did not report ENABLED and homed within {args.timeout:g} s "

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 
+from wary.controller.commands import options
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("plan", help="plan a scene with a learned model (model dynamics, no simulator)")
+    """Register ``wary plan``."""
+    p = options.add_command(sub, "plan", run, "plan a scene with a learned model (model dynamics, no simulator)")
     p.add_argument("scene", metavar="SCENE.yaml")
     p.add_argument("--model", required=True, metavar="MODEL_DIR")
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv", help="planned path, header t,x,y[,z]")
     p.add_argument("--plot", metavar="OUT.png", help="also draw the reward field and the path")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

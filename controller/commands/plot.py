@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import argparse
 
+from wary.controller.commands import options
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("plot", help="draw the learned reward field with demonstrations and paths")
+    """Register ``wary plot``."""
+    p = options.add_command(sub, "plot", run, "draw the learned reward field with demonstrations and paths")
     p.add_argument("--model", required=True, metavar="MODEL_DIR")
     p.add_argument("--scene", metavar="SCENE.yaml", help="scene to draw (default: the first demonstration's)")
     p.add_argument("--demos", nargs="*", default=[], metavar="DEMO.yaml", help="demonstrations to overlay")
     p.add_argument("--path", nargs="*", default=[], metavar="PATH.csv", help="paths (t,x,y[,z] CSV) to overlay")
     p.add_argument("--no-plan", action="store_true", help="do not run wary plan on the scene")
     p.add_argument("-o", "--output", required=True, metavar="OUT.png")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

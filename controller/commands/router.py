@@ -19,25 +19,21 @@ import logging
 import sys
 import threading
 
+from wary.controller.commands import options
 from wary.controller.commands.stop_signals import on_stop_signals
-from wary.controller.wire.session import add_network_arguments
 
 log = logging.getLogger("wary.router")
 
 
-def add_parser(subparsers) -> None:
+def add_parser(sub) -> None:
     """Register ``wary router``."""
-    p = subparsers.add_parser(
-        "router",
-        help="run a Zenoh router (what zenohd does), e.g. with deploy/zenoh/router.json5",
-        description=(
-            "Run a Zenoh router until SIGINT/SIGTERM. Every wary node (simulator, controller, "
-            "operator tools) connects to it as a client, so its access control and TLS settings "
-            "apply to every message. The configuration file is the one zenohd takes."
-        ),
-    )
-    add_network_arguments(p)
-    p.set_defaults(func=run)
+    summary = "run a Zenoh router (what zenohd does), e.g. with deploy/zenoh/router.json5"
+    p = options.add_command(sub, "router", run, summary, """
+        Run a Zenoh router until SIGINT/SIGTERM. Every wary node (simulator, controller, operator tools)
+        connects to it as a client, so its access control and TLS settings apply to every message. The
+        configuration file is the one zenohd takes.
+        """)
+    options.add_network_options(p)
 
 
 def listening_endpoints(session, config) -> list[str]:

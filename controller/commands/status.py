@@ -14,33 +14,31 @@ import json
 import sys
 import time
 
-from wary.controller.commands.operator_args import add_client_arguments, open_client, where
+from wary.controller.commands import options
 
 
-def add_parser(subparsers) -> None:
+def add_parser(sub) -> None:
     """Register ``wary status``."""
-    p = subparsers.add_parser(
-        "status",
-        help="print the controller's status (controller/status), once or with --follow",
-        description="Print the status that 'wary run' publishes on controller/status.",
-    )
+    summary = "print the controller's status (controller/status), once or with --follow"
+    p = options.add_command(sub, "status", run, summary, """
+        Print the status that 'wary run' publishes on controller/status.
+        """)
     p.add_argument("--follow", "-f", action="store_true", help="keep printing changes until Ctrl-C")
     p.add_argument("--json", action="store_true", help="the whole JSON object instead of one line")
-    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
-                   help="wait at most S seconds for the first status (default 10)")
-    add_client_arguments(p)
-    p.set_defaults(func=run)
+    options.add_timeout_option(p, 10.0, "wait at most S seconds for the first status (default %(default)g)")
+    options.add_client_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
     from wary.controller.client.controller import wait_until
     from wary.controller.service.status_text import status_line
 
-    client = open_client(args)
+    options.timeout_from_args(args)
+    client = options.client_from_args(args)
     try:
         if not wait_until(lambda: client.status is not None, args.timeout):
             print(f"wary status: no controller/status within {args.timeout:g} s: is wary run reachable "
-                  f"({where(args)})?", file=sys.stderr)
+                  f"({options.network_where(args)})?", file=sys.stderr)
             return 1
         last_seq, last_key = None, None
         while True:

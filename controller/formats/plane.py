@@ -5,8 +5,8 @@ axes of ``PSM1_base`` (origin at the remote centre of motion; at zero joints the
 along -z). Messages on the wire are always 3-D in ``PSM1_base``; the simulator places a 2-D
 scene with :func:`to_base` and ``wary record --dims 2`` projects back with :func:`to_plane`.
 
-``DEFAULT_PLANE_ORIGIN = (-0.05, -0.05, -0.15)`` m: 15 cm below the RCM, so that the square
-``[-0.05, 0.15]^2`` m of 2-D coordinates is comfortably inside the PSM's reach.
+Without a ``plane_origin`` the plane is :data:`DEFAULT_PLANE_ORIGIN`
+(:mod:`wary.controller.formats.default_plane`: 15 cm below the RCM).
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ from collections.abc import Sequence
 
 import numpy as np
 from wary.controller.base.errors import InputError
+from wary.controller.formats.default_plane import DEFAULT_PLANE_ORIGIN
 from wary.controller.formats.scene import Scene
 
-DEFAULT_PLANE_ORIGIN: tuple[float, float, float] = (-0.05, -0.05, -0.15)
+__all__ = ["DEFAULT_PLANE_ORIGIN", "plane_origin_of", "to_base", "to_plane"]
 
 
 def plane_origin_of(

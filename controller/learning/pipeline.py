@@ -30,7 +30,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 from wary.controller.base.errors import InputError
@@ -38,6 +38,7 @@ from wary.controller.formats.demonstrations import Demonstration
 from wary.controller.ioc.fit import FitResult, Progress, fit, refine
 from wary.controller.ioc.loss import DemoProblem, loss
 from wary.controller.ioc.params import ParamLayout
+from wary.controller.learning.options import LearnOptions
 from wary.controller.model.types import ClassParams, ControllerSettings, Model
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.path_frame import path_frames
@@ -46,46 +47,6 @@ from wary.controller.skill import DMP, DSGMR, principal_curve, time_aligned_mean
 log = logging.getLogger(__name__)
 
 ATTRACT_THRESHOLD = 0.001  # m: demonstrations this much closer than the nominal (median) attract
-
-
-@dataclass(frozen=True)
-class LearnOptions:
-    """Choices of ``wary learn``.
-
-    Parameters
-    ----------
-    skill: "dmp" or "dsgmr". denoise: "nlpca" or "mean" (the ablation).
-    dt: MPC step, s. horizon: H. max_iter: iLQR iterations per step. q: diag(Q) value, 1/m^2.
-    qv: velocity-tracking weight. ra: effort weight. vel, acc: hard limits, m/s and m/s^2.
-    workspace_margin: the workspace box is the demonstrations' bounding box grown by this, m.
-    restarts: LM restarts from the best grid points. seed: seeds NLPCA.
-    learn_q: also fit diag(Q) in a final joint refinement. Off by default: Q is only identifiable
-        relative to the class weights, and on the shipped examples a jointly fitted Q came out
-        35x weaker with near-hard walls, which fitted the training set better (1.8 -> 1.3 mm) but
-        sent the tool to the wrong side of the chair in the held-out cat-and-chair scene
-        (2.2 -> 17 mm).
-    attract: classes learned as attracting (negative weight); None infers them from the
-        demonstrations (:func:`response_signs`), () makes every class repel.
-    standoff: class -> standoff (m, see the module docstring); None takes each class's from the catalogue.
-    """
-
-    skill: str = "dmp"
-    denoise: str = "nlpca"
-    dt: float = 0.02
-    horizon: int = 30
-    max_iter: int = 10
-    tol: float = 1e-6
-    q: float = 1e4
-    qv: float = 10.0
-    ra: float = 1e-3
-    vel: float = 0.25
-    acc: float = 3.0
-    workspace_margin: float = 0.05
-    restarts: int = 2
-    seed: int = 0
-    learn_q: bool = False
-    attract: tuple[str, ...] | None = None
-    standoff: dict[str, float] | None = None
 
 
 def learn_skill(demos: list[Demonstration], options: LearnOptions):

@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from wary.controller.base.atomic import atomic_write_tree
 from wary.controller.base.errors import InputError
 from wary.controller.base.validation import load_model
+from wary.controller.model import defaults
 from wary.controller.model.types import ClassParams, ControllerSettings, Model
 from wary.controller.problem.limits import Limits
 from wary.controller.skill import skill_from_dict
@@ -48,10 +49,10 @@ class ControllerFile(BaseModel):
     """MPC settings: step (s), horizon (steps), iteration cap and tolerance."""
 
     model_config = ConfigDict(extra="forbid")
-    dt: float = Field(0.02, gt=0)
-    horizon: int = Field(30, ge=2)
-    max_iter: int = Field(10, ge=1)
-    tol: float = Field(1e-6, gt=0)
+    dt: float = Field(defaults.DT, gt=0)
+    horizon: int = Field(defaults.HORIZON, ge=2)
+    max_iter: int = Field(defaults.MAX_ITER, ge=1)
+    tol: float = Field(defaults.TOL, gt=0)
 
 
 class WeightsFile(BaseModel):

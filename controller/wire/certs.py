@@ -32,6 +32,8 @@ from wary.controller.base.errors import InputError
 DEFAULT_NAMES: tuple[str, ...] = ("router", "controller", "sim", "operator")
 #: Host names and addresses every certificate is valid for by default.
 DEFAULT_HOSTS: tuple[str, ...] = ("localhost", "127.0.0.1", "::1")
+#: How long the certificates are valid by default, days.
+DEFAULT_DAYS = 365
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 
@@ -103,7 +105,7 @@ def _load_ca(directory: Path):
     return cert, key
 
 
-def make_ca(directory: str | Path, *, days: int = 365, common_name: str = "wary development CA") -> Identity:
+def make_ca(directory: str | Path, *, days: int = DEFAULT_DAYS, common_name: str = "wary development CA") -> Identity:
     """Create ``ca.crt``/``ca.key`` in ``directory``; returns their paths. ``days``: validity."""
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes
@@ -141,7 +143,7 @@ def make_ca(directory: str | Path, *, days: int = 365, common_name: str = "wary 
 
 
 def make_identity(
-    directory: str | Path, name: str, *, hosts: Sequence[str] = DEFAULT_HOSTS, days: int = 365
+    directory: str | Path, name: str, *, hosts: Sequence[str] = DEFAULT_HOSTS, days: int = DEFAULT_DAYS
 ) -> Identity:
     """Create ``<name>.crt``/``<name>.key`` (CN = ``name``) signed by the CA in ``directory``.
 
@@ -198,7 +200,7 @@ def make_dev_certs(
     names: Sequence[str] = DEFAULT_NAMES,
     *,
     hosts: Sequence[str] = DEFAULT_HOSTS,
-    days: int = 365,
+    days: int = DEFAULT_DAYS,
     new_ca: bool = False,
 ) -> dict[str, Identity]:
     """A CA (created unless one is already in ``directory``, or ``new_ca``) and one identity per name.

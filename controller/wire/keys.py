@@ -15,6 +15,9 @@ from wary.controller.base.errors import InputError
 #: Key styles :func:`key` knows.
 STYLES = ("bridge",)
 
+#: The arm a command talks to unless told otherwise: the dVRK's first patient-side manipulator.
+DEFAULT_ARM = "PSM1"
+
 # Topics of the contract (docs/wire.md, "The keys of the contract"). Arm topics take the arm name first.
 MEASURED_CP = "measured_cp"
 MEASURED_JS = "measured_js"

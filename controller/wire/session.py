@@ -1,4 +1,5 @@
-"""Zenoh session configuration from the command line's ``--connect/--listen/--config``.
+"""Zenoh session configuration from the command line's ``--connect/--listen/--config``
+(:func:`wary.controller.commands.options.add_network_options` adds them to a command).
 
 Rules (shared by every ``wary`` command that talks to the network):
 
@@ -75,23 +76,3 @@ def open_session(
             f"cannot open a Zenoh session on {where} ({exc})", field="--connect/--listen"
         ) from None
 
-
-def add_network_arguments(parser) -> None:
-    """Add ``--connect``, ``--listen`` and ``--config`` to an argparse parser."""
-    parser.add_argument(
-        "--connect",
-        "-e",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
-    )
-    parser.add_argument(
-        "--listen",
-        "-l",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)",
-    )
-    parser.add_argument("--config", metavar="FILE", help="Zenoh JSON5 configuration file")
