@@ -33,11 +33,11 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0):
     from wary.controller.service.control import Controller
     from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
     from wary.controller.service.settings import ServiceSettings
+    from wary.controller.tasks.sweep.wire import Placement
     from wary.controller.wire.codec import Detection
     from wary.sim import kinematics as kin
     from wary.sim.arm import ArmBehaviour
     from wary.sim.layout import layout_scene
-    from wary.sim.sweep import Placement
     from wary.sim.world import World
 
     origin = plane_origin_of(scene)
@@ -109,6 +109,7 @@ def main(argv=None) -> int:
     from wary.controller.formats.plane import plane_origin_of
     from wary.controller.formats.scene import load_scene
     from wary.controller.model.files import read_model
+    from wary.controller.tasks.sweep.scene import sweep_setup
     from wary.controller.tasks.sweep.trials import demonstrated_places, sample_placements, score, summarise
     from wary.obstacle_classes.catalogue import load_catalogue
 
@@ -118,7 +119,7 @@ def main(argv=None) -> int:
     catalogue = load_catalogue(args.model)
     places = demonstrated_places(load_demo_dir(args.demos))
     objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
-               if scene.sweep.object_for(o.class_name) is not None]
+               if sweep_setup(scene).object_for(o.class_name) is not None]
     rng = np.random.default_rng(args.seed)
     from wary.controller.formats.plane import to_plane
 

@@ -19,11 +19,12 @@ this in ``make lint``, contracts in ``pyproject.toml``):
 * :mod:`.client`    reaching a running controller and arm from outside; wary child processes;
 * :mod:`.service`   ``wary run``: the controller as a long-running Zenoh node (never imports the IOC);
 * ``wary.sim`` (its own top-level package) sits beside the service and never imports it;
-* :mod:`.tasks`     end-to-end tasks over the wire: ``wary demo`` and the sweeping task;
+* :mod:`.tasks`     end-to-end tasks over the wire: ``wary demo`` and one sub-package per task;
 * :mod:`.commands`  one module per ``wary`` sub-command, thin layers over the library.
 
 One module sits at the top: :mod:`.cli`, the ``wary`` console script's entry point
 (``wary = "wary.controller.cli:main"`` in ``pyproject.toml``, and ``python -m wary``). Scripts,
 systemd units and users' wrappers start it by that name, so it stays where it is; it only builds
-the parser from :mod:`.commands` and turns user errors into exit status 2.
+the parser from :mod:`.commands` and the tasks' registered commands, and turns user errors into exit
+status 2.
 """

@@ -3,14 +3,18 @@ class used for labels it does not know.
 
 Layers, each overriding the one before by class name:
 
-1. built-in: the YAML files in ``obstacle_classes/builtin/`` (``marker``, ``cat``, ``chair``, and the
-   sweeping task's ``crumb`` and ``vase``);
+1. built-in: the YAML files in ``obstacle_classes/builtin/`` (``marker``, ``cat``, ``chair``): the
+   generic catalogue, for any task;
 2. plugin: class documents a third-party plugin ships in its ``classes`` attribute;
-3. model: ``MODEL_DIR/obstacle_classes/*.yaml``, the classes ``wary learn`` wrote.
+3. supplied: the class folders a caller passes (``class_dirs``): a task's own classes, which only
+   that task's learning and runs see (a task writes them into the models it learns, see
+   :func:`wary.controller.learning.pipeline.supplied_class_keys`);
+4. model: ``MODEL_DIR/obstacle_classes/*.yaml``, the classes ``wary learn`` wrote.
 
-A model's class replaces the reward (plugin and parameters) of the class it overrides; keys it
-leaves out (``geometry``, ``safety_margin``, ``feature``, ``collision_check``, ``standoff``,
-``catch``) are inherited, so that a learned "cat" keeps the built-in cat's shape and margin for the collision check.
+A plugin's, supplied or model class replaces the reward (plugin and parameters) of the class it
+overrides; keys it leaves out (``geometry``, ``safety_margin``, ``feature``, ``collision_check``,
+``standoff``, ``catch``) are inherited, so that a learned "cat" keeps the built-in cat's shape and
+margin for the collision check.
 
 The **default class** serves unknown labels (docs/safety.md, "Unknown labels": the most conservative
 configured class). A model may name it in ``skill.yaml`` (key ``default_class``); otherwise it is
@@ -23,6 +27,7 @@ name. A label that falls back is logged as a warning, once per label.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -59,7 +64,7 @@ class ClassEntry:
     ----------
     definition: the validated class document (with mesh triangles if any).
     plugin: the reward plugin it names.
-    origin: "built-in", "plugin" or "model".
+    origin: "built-in", "plugin", "supplied" or "model".
     source: the file (or plugin) it was read from.
     plugin_origin: where the plugin came from (see :meth:`Registry.origin`).
     overrides: the origin and source of the entry it replaced, if any.
@@ -212,8 +217,10 @@ def load_catalogue(
     *,
     registry: Registry = REGISTRY,
     builtin_dir: str | Path | None = BUILTIN_DIR,
+    class_dirs: Sequence[str | Path] = (),
 ) -> ClassCatalogue:
-    """Built-in classes, then classes shipped by plugins, then a model's classes (each overriding by name).
+    """Built-in classes, then classes shipped by plugins, then supplied folders' classes, then a model's
+    classes (each overriding by name).
 
     Parameters
     ----------
@@ -221,6 +228,7 @@ def load_catalogue(
         ``default_class``), or None.
     registry: where plugin names are looked up.
     builtin_dir: the built-in class folder (None: no built-ins).
+    class_dirs: further class folders, in order (a task's own classes; see the module docstring).
     """
     entries: dict[str, ClassEntry] = {}
     if builtin_dir is not None:
@@ -232,6 +240,9 @@ def load_catalogue(
             where = f"plugin {plugin_name!r} classes[{i}]"
             d = parse_definition(dict(doc), file=where, registry=registry)
             entries[d.spec.name] = _entry(d, "plugin", where, registry, entries.get(d.spec.name))
+    for folder in class_dirs:
+        for d in read_class_dir(Path(folder), registry):
+            entries[d.spec.name] = _entry(d, "supplied", str(d.file), registry, entries.get(d.spec.name))
     default_name = None
     default_reason = ""
     if model_dir is not None:

@@ -29,8 +29,8 @@ object's centre, like the paper's feature (so a flat face does not hold the tool
 :func:`wary.controller.geometry.features.radial_anchors`); ``centre`` is the paper's ``x - O``.
 
 ``collision_check: false`` leaves the class's objects out of the controller's safety check (the
-FCL check of every planned horizon): they are objects the task is to touch, like the sweeping
-task's crumb that the brush pushes into the dust pan. Their reward term still applies.
+FCL check of every planned horizon): they are objects the task is to touch, like a crumb that a
+brush pushes along. Their reward term still applies.
 
 ``standoff`` (m, ``feature: centre`` or ``push``) centres the term that far *behind* the object
 along the nominal path (the path frame's first axis, :mod:`wary.controller.problem.path_frame`): where a

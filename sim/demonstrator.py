@@ -26,7 +26,7 @@ from scipy.ndimage import gaussian_filter1d
 class Response:
     """How the demonstrator reacts to a class: clearance (m) and swerve half-length along the path (m).
 
-    With ``attract`` the person goes *to* the object instead (the sweeping task's crumb): the path
+    With ``attract`` the person goes *to* the object instead (an object the task is to touch): the path
     bends sideways onto the object's line, passing ``clearance`` m from its centre on the side it
     came from (0: straight through), over the same half-length ``reach``.
     """
@@ -207,27 +207,3 @@ def paper_responses() -> dict[str, Response]:
     chair a 3 cm box, so both stay clear of the bodies the simulator builds.
     """
     return {"cat": Response(clearance=0.045, reach=0.04), "chair": Response(clearance=0.025, reach=0.025)}
-
-
-def sweep_board() -> Board:
-    """The sweeping task: from P_I at the plane origin to the dust pan 14 cm along +x (a slightly bowed stroke).
-
-    The tool goal (0.142, 0) m puts the brush's front face 17 mm past the pan's mouth at x = 0.13 m, so
-    that a crumb pushed ahead of it ends well inside the pan. There are no walls (``half_width`` is
-    only used to draw them).
-    """
-    control = np.array([[0.0, 0.0], [0.05, 0.008], [0.09, 0.0], [0.142, 0.0]])
-    return Board(control, half_width=0.06)
-
-
-def sweep_responses() -> dict[str, Response]:
-    """Bring the brush onto a crumb (object A, attract) and keep it 4 cm from a vase's centre (object B).
-
-    The person moves the brush only until the crumb is 5 mm from its middle (well inside the 3 cm
-    brush), not all the way onto the crumb's line: a crumb already in the brush's swath needs no swerve.
-
-    4 cm from the vase's axis keeps the 3 cm brush's farthest corner (20 mm from the tip) about
-    1 cm from the vase's surface (radius 1 cm); the swerve starts about 5 cm ahead of it.
-    """
-    return {"crumb": Response(clearance=0.0, reach=0.03, attract=True),
-            "vase": Response(clearance=0.040, reach=0.05)}

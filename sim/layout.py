@@ -14,9 +14,9 @@ along each polyline segment. Obstacles are bodies centred at their position; the
 from a geometry hook (``geometry_for``), by default a sphere (see
 :func:`default_obstacle_geometry`).
 
-A scene with a ``sweep`` section (the sweeping task, :mod:`wary.controller.tasks.sweep.scene`) also gets
-a brush on the tool and a dust pan, its table at ``sweep.table_below_plane``, and its loose objects
-standing on the table with their mass and friction (:mod:`.sweep`).
+A scene with a section that has a simulator rig (:mod:`wary.sim.rigs`) is laid out by the rig's
+layout hook instead: it may add static ``fixtures``, loose obstacles (``mass`` > 0) and its own
+description in ``extra``, and the layout names the rig (``rig``) for the world to build it.
 """
 
 from __future__ import annotations
@@ -24,12 +24,14 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from wary.controller.base.errors import InputError
 from wary.controller.formats.plane import DEFAULT_PLANE_ORIGIN, plane_origin_of, to_base, to_plane
 from wary.controller.formats.scene import ObstacleSpec, Scene
+from wary.sim.rigs import RIGS, SimRig
 
 __all__ = [
     "DEFAULT_PLANE_ORIGIN",
@@ -45,7 +47,9 @@ __all__ = [
     "Sphere",
     "default_obstacle_geometry",
     "layout_scene",
+    "obstacle_id",
     "place_obstacles",
+    "plain_layout",
     "plane_origin_of",
     "table_body",
     "to_base",
@@ -58,7 +62,6 @@ TABLE_SIZE = (0.50, 0.50, 0.02)  # m, full extents
 WALL_HEIGHT = 0.020  # m, above the table top
 WALL_THICKNESS = 0.003  # m
 DEFAULT_OBSTACLE_RADIUS = 0.005  # m, a 1 cm marker when nothing else is known
-V_PLATE = 0.002  # m, thickness of the plates that make a brush's V face
 
 
 @dataclass(frozen=True)
@@ -169,7 +172,13 @@ class PlacedObstacle:
 
 @dataclass(frozen=True)
 class SceneLayout:
-    """Everything the world builds, in ``PSM1_base`` (m). ``dim`` is the scene's dimension."""
+    """Everything the world builds, in ``PSM1_base`` (m). ``dim`` is the scene's dimension.
+
+    ``fixtures`` are further static boxes (named, e.g. for contact reports); ``rig`` names the
+    simulator rig (:mod:`wary.sim.rigs`) that the world builds for this scene, None for none;
+    ``extra`` is that rig's own description of its bodies (picklable: a ``--gui`` window builds
+    its copy of the world from the layout in another process).
+    """
 
     dim: int
     plane_origin: np.ndarray
@@ -178,44 +187,9 @@ class SceneLayout:
     obstacles: tuple[PlacedObstacle, ...] = ()
     start: np.ndarray | None = None
     goal: np.ndarray | None = None
-    brush: BrushBody | None = None
     fixtures: tuple[BoxBody, ...] = ()
-
-
-@dataclass(frozen=True)
-class BrushBody:
-    """A brush held by the tool, its centre ``offset`` (3,) m from the tool tip in ``PSM1_base`` axes
-    (it stays level): ``extents`` (3,) m (depth x, width y, height z); its face a V of ``v_angle``
-    rad per half (two boxes, the middle set back; 0: one box); ``mass`` kg, lateral ``friction``,
-    soft-contact ``stiffness`` N/m and ``damping`` N s/m (compliant bristles)."""
-
-    extents: np.ndarray
-    offset: np.ndarray
-    mass: float
-    friction: float
-    stiffness: float
-    damping: float
-    v_angle: float = 0.0
-
-    def parts(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
-        """The boxes making the brush: (centre (3,) m in the brush frame, full extents (3,) m, yaw rad).
-
-        The block itself (``depth`` x ``width``), and with a V two plates ``V_PLATE`` thick in front
-        of it whose front faces run from the middle of the block's face (x = depth/2, y = 0) to its
-        ends, ``width/2 tan(v_angle)`` further forward.
-        """
-        d, w, h = (float(v) for v in self.extents)
-        a = float(self.v_angle)
-        out = [(np.zeros(3), np.array([d, w, h]), 0.0)]
-        if a <= 0:
-            return out
-        length = (w / 2) / math.cos(a)
-        for side in (1.0, -1.0):
-            mid = np.array([d / 2 + (w / 4) * math.tan(a), side * w / 4])  # middle of this half's front face
-            normal = np.array([math.cos(a), -side * math.sin(a)])  # its outward (forward) normal
-            c = mid - normal * V_PLATE / 2
-            out.append((np.array([c[0], c[1], 0.0]), np.array([V_PLATE, length, h]), -side * a))
-        return out
+    rig: str | None = None
+    extra: object = None
 
 
 def table_body(plane_origin: np.ndarray, below: float = TABLE_BELOW_PLANE,
@@ -263,6 +237,35 @@ def place_obstacles(
     return tuple(out)
 
 
+def obstacle_id(class_name: str, index: int) -> str:
+    """The detection id of obstacle ``index`` on ``scene/obstacles`` (and in contact counts)."""
+    return f"{class_name}_{index}"
+
+
+def plain_layout(scene: Scene, origin: np.ndarray, geometry_for: GeometryHook = default_obstacle_geometry
+                 ) -> SceneLayout:
+    """A scene's table, walls, static obstacles, start and goal in ``PSM1_base``; ``origin`` (3,) m."""
+    return SceneLayout(
+        scene.dim,
+        origin,
+        table_body(origin),
+        wall_bodies(scene.walls, origin),
+        place_obstacles(scene.obstacles, origin, geometry_for),
+        to_base(np.array(scene.start), origin)[0],
+        to_base(np.array(scene.goal), origin)[0],
+    )
+
+
+def rig_for(scene: Scene) -> SimRig | None:
+    """The simulator rig of the scene's sections (:mod:`wary.sim.rigs`), or None; at most one may have one."""
+    rigs = [r for r in (RIGS.find(name) for name in scene.sections) if r is not None]
+    if len(rigs) > 1:
+        names = ", ".join(r.name for r in rigs)
+        raise InputError(f"the scene's sections {names} each have a simulator rig; a scene can use only one",
+                         field=rigs[1].name)
+    return rigs[0] if rigs else None
+
+
 def layout_scene(
     scene: Scene | None,
     *,
@@ -280,16 +283,8 @@ def layout_scene(
     origin = plane_origin_of(scene, plane_origin)
     if scene is None:
         return SceneLayout(3, origin, table_body(origin))
-    if scene.sweep is not None:
-        from wary.sim.sweep import sweep_layout
-
-        return sweep_layout(scene, origin, geometry_for)
-    return SceneLayout(
-        scene.dim,
-        origin,
-        table_body(origin),
-        wall_bodies(scene.walls, origin),
-        place_obstacles(scene.obstacles, origin, geometry_for),
-        to_base(np.array(scene.start), origin)[0],
-        to_base(np.array(scene.goal), origin)[0],
-    )
+    rig = rig_for(scene)
+    if rig is None:
+        return plain_layout(scene, origin, geometry_for)
+    layout = rig.layout(scene, origin, geometry_for)
+    return layout if layout.rig is not None else replace(layout, rig=rig.name)

@@ -93,7 +93,7 @@ class Viewer:
         """Send joints (6,) to the window unless it is still drawing the previous ones.
 
         ``poses`` (from :meth:`wary.sim.world.World.body_poses`) also moves the bodies that move on
-        their own (the sweeping task's brush and loose objects).
+        their own (a simulator rig's, e.g. a tool-held body and loose objects).
         """
         self._collect()
         if not self._in_flight and self.alive():

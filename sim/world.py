@@ -6,9 +6,9 @@ frame is ``PSM1_base``. Gravity is off: the real arm is gravity-compensated and 
 else is static. The joints follow their targets with PyBullet's position servo (a
 constraint-based PD with effort limits), so a contact can push the arm off its target.
 
-The sweeping task (a layout with a brush, fixtures or loose obstacles, :mod:`.sweep`) adds a
-:class:`~.sweep_rig.SweepRig`: the brush welded to the tool tip, the dust pan, and loose objects
-that feel their weight and can be pushed.
+A layout that names a simulator rig (:mod:`wary.sim.rigs`, a task's own bodies and physics) gets
+that rig's :class:`~wary.sim.rigs.WorldRig` (``World.rig``), called around every physics step.
+Obstacles with a mass are loose bodies: the rig gives them their weight and says where they are.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from importlib import resources
 import numpy as np
 from wary.sim import kinematics as kin
 from wary.sim.layout import Box, BoxBody, Capsule, Cylinder, Geometry, Mesh, PlacedObstacle, SceneLayout, Sphere
+from wary.sim.rigs import RIGS, WorldRig
 
 TIME_STEP = 1e-3  # s
 URDF_RESOURCE = ("urdf", "psm.urdf")
@@ -70,7 +71,7 @@ class World:
         self.wall_bodies: list[int] = []
         self.fixture_bodies: list[int] = []
         self.table_body: int | None = None
-        self.rig = None
+        self.rig: WorldRig | None = None
         try:
             p.setTimeStep(self.time_step, physicsClientId=self.cid)
             p.setGravity(0.0, 0.0, 0.0, physicsClientId=self.cid)
@@ -189,10 +190,9 @@ class World:
         self.wall_bodies = [self._box(w, [0.9, 0.9, 0.85, 1.0]) for w in layout.walls]
         self.fixture_bodies = [self._box(f, [0.35, 0.4, 0.45, 1.0]) for f in layout.fixtures]
         self.obstacle_bodies = [self._obstacle(ob) for ob in layout.obstacles]
-        if layout.brush is not None or layout.fixtures or any(ob.mass > 0 for ob in layout.obstacles):
-            from wary.sim.sweep_rig import SweepRig
-
-            self.rig = SweepRig(self)
+        if layout.rig is not None:
+            build = RIGS.get(layout.rig).world
+            self.rig = build(self) if build is not None else None
 
     # ---------------------------------------------------------------------------- state
 
@@ -203,7 +203,7 @@ class World:
             self._p.resetJointState(self.arm, j, float(v), 0.0, physicsClientId=self.cid)
         self.set_joint_targets(q)
         if self.rig is not None:
-            self.rig.reset_brush()
+            self.rig.reset()
 
     def set_joint_targets(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Servo targets: positions ``q`` (6,) (rad, m) and optional velocities ``qd`` (6,)."""
@@ -251,26 +251,23 @@ class World:
                 rig.after_step()
 
     def body_poses(self) -> list | None:
-        """Poses of the bodies that move by themselves (the brush, loose objects), for the GUI; None if none."""
+        """Poses of the bodies that move by themselves (the rig's, e.g. loose objects), for the GUI; None if no rig."""
         if self.rig is None:
             return None
-        bodies = ([self.rig.brush] if self.rig.brush is not None else []) + [self.obstacle_bodies[i]
-                                                                              for i in self.rig.loose]
-        return [self._p.getBasePositionAndOrientation(b, physicsClientId=self.cid) for b in bodies]
+        return [self._p.getBasePositionAndOrientation(b, physicsClientId=self.cid) for b in self.rig.moving_bodies()]
 
     def set_body_poses(self, poses: list) -> None:
         """Put the bodies of :meth:`body_poses` (same scene) where ``poses`` says (a GUI copy of the world)."""
         if self.rig is None:
             return
-        bodies = ([self.rig.brush] if self.rig.brush is not None else []) + [self.obstacle_bodies[i]
-                                                                              for i in self.rig.loose]
-        for b, (pos, orn) in zip(bodies, poses, strict=False):
+        for b, (pos, orn) in zip(self.rig.moving_bodies(), poses, strict=False):
             self._p.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=self.cid)
 
     def obstacle_positions(self) -> np.ndarray:
-        """Where each obstacle is now (n, 3), m: loose ones move, static ones stay at their layout position."""
-        if self.rig is not None:
-            return self.rig.positions()
+        """Where each obstacle is now (n, 3), m: the rig's (loose ones move), else their layout positions."""
+        moved = self.rig.positions() if self.rig is not None else None
+        if moved is not None:
+            return moved
         obs = self.layout.obstacles if self.layout is not None else ()
         return np.array([ob.position for ob in obs], float).reshape(-1, 3)
 

@@ -24,15 +24,27 @@ def learned(model, name, weight=3.0, cov=((4e-4, 0.0), (0.0, 4e-4)), **extra):
 
 def test_builtins_and_their_origins():
     cat = load_catalogue(registry=Registry())
-    assert cat.names() == ["cat", "chair", "crumb", "marker", "vase"]
+    assert cat.names() == ["cat", "chair", "marker"]  # a task's classes live with the task
     for name in cat.names():
         assert cat[name].origin == "built-in" and cat[name].source.endswith(f"builtin/{name}.yaml")
     # keep far from the cat, pass close to the chair
     assert cat["cat"].reach > cat["marker"].reach > cat["chair"].reach
-    # the sweeping task: the crumb attracts (never the default), nothing may touch the vase
-    assert cat["crumb"].params.weight < 0 and cat["crumb"].reach == 0 and not cat["crumb"].spec.collision_check
-    assert cat["vase"].params.weight > 0 and cat["vase"].spec.collision_check
     assert cat.default_name == "cat"
+
+
+def test_supplied_class_folders_layer_over_the_builtins(tmp_path):
+    supplied = tmp_path / "task"
+    learned(supplied, "cat", weight=9.0)  # overrides the built-in cat, keeps its shape
+    learned(supplied, "sponge", geometry={"type": "sphere", "radius": 0.02}, safety_margin=0.004)
+    model = tmp_path / "model"
+    learned(model, "sponge", weight=-2.0)  # a model's class overrides the supplied one, keeps its shape
+    cat = load_catalogue(model, registry=Registry(), class_dirs=[supplied / "obstacle_classes"])
+    assert cat["cat"].origin == "supplied" and cat["cat"].params.weight == 9.0
+    assert cat["cat"].overrides.startswith("built-in") and cat["cat"].spec.geometry.type == "sphere"
+    sponge = cat["sponge"]
+    assert sponge.origin == "model" and sponge.params.weight == -2.0 and sponge.overrides.startswith("supplied")
+    assert sponge.spec.geometry.radius == 0.02 and sponge.spec.safety_margin == 0.004
+    assert "sponge" not in load_catalogue(registry=Registry())
 
 
 def test_model_class_overrides_builtin_and_inherits_its_shape(tmp_path):

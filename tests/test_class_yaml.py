@@ -117,4 +117,4 @@ def test_unreadable_mesh_is_an_error(tmp_path):
 
 def test_builtin_classes_validate():
     names = {load_class_file(p, registry=Registry())[0].name for p in sorted(BUILTIN_DIR.glob("*.yaml"))}
-    assert names == {"marker", "cat", "chair", "crumb", "vase"}
+    assert names == {"marker", "cat", "chair"}  # a task's own classes live with the task

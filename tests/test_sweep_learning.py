@@ -23,7 +23,7 @@ from wary.controller.model.files import class_document, read_model, write_model
 from wary.controller.model.types import Model
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
 from wary.controller.problem.path_frame import path_frames
-from wary.obstacle_classes.catalogue import load_catalogue
+from wary.controller.tasks.sweep.classes import CLASS_DIR, sweep_catalogue
 from wary.obstacle_classes.schema import parse_class
 
 from tests.support.paths import EXAMPLES, ROOT
@@ -56,8 +56,9 @@ def test_unknown_attract_class_is_an_error():
 
 
 def test_standoff_moves_the_anchor_behind_the_object_along_the_path():
-    assert catalogue_standoffs(["crumb", "vase", "giraffe"]) == {"crumb": 0.013, "vase": 0.0, "giraffe": 0.0}
-    assert catalogue_features(["crumb", "vase"]) == {"crumb": "push", "vase": "centre"}
+    assert catalogue_standoffs(["crumb", "vase", "giraffe"], (CLASS_DIR,)) == {"crumb": 0.013, "vase": 0.0,
+                                                                              "giraffe": 0.0}
+    assert catalogue_features(["crumb", "vase"], (CLASS_DIR,)) == {"crumb": "push", "vase": "centre"}
     p = next(p for p in problems_of(SWEEP_DEMOS) if p.classes == ("crumb",))
     moved = with_standoffs(p, {"crumb": 0.010})
     along = p.frames[0][:, 0]
@@ -76,7 +77,7 @@ def test_path_frame_past_the_end_of_a_settling_rollout():
 
 
 def test_controller_anchor_uses_the_class_standoff_and_catch():
-    cat = load_catalogue()
+    cat = sweep_catalogue()
     obstacles = [SceneObstacle("crumb", np.array([0.05, 0.01])), SceneObstacle("vase", np.array([0.09, 0.0]))]
     ho = HorizonObstacles(obstacles, cat, 2, 5)
     nominal = np.column_stack([np.linspace(0, 0.14, 50), np.zeros(50)])
@@ -125,12 +126,12 @@ def test_standoff_schema_and_model_round_trip(tmp_path):
     assert model.standoffs == {"crumb": 0.01} and model.features == {"crumb": "push"}
     learned = yaml.safe_load((tmp_path / "m" / "obstacle_classes" / "crumb.yaml").read_text())
     assert learned["standoff"] == 0.01 and learned["feature"] == "push" and "catch" not in learned
-    # the learned class keeps the built-in crumb's collision_check: false and its catch
-    entry = load_catalogue(tmp_path / "m")["crumb"]
+    # the learned class keeps the task's crumb's collision_check: false and its catch
+    entry = sweep_catalogue(tmp_path / "m")["crumb"]
     assert not entry.spec.collision_check and entry.spec.catch == 0.004 and entry.params.weight == -5.0
 
 
-def write_model_copy(tmp_path):
+def write_model_copy(tmp_path, standoffs=None, class_keys=None):
     """A tiny model with an attracting crumb (standoff) and a vase, written and read back."""
     from wary.controller.model.types import ClassParams
     from wary.controller.skill import DMP
@@ -141,9 +142,55 @@ def write_model_copy(tmp_path):
     settings = settings_for(demos, LearnOptions())
     model = Model(DMP.fit(t, x), 2, 1.0, settings, np.full(2, 1e4),
                   {"crumb": ClassParams(-5.0, np.eye(2) * 1e-4), "vase": ClassParams(50.0, np.eye(2) * 4e-4)},
-                  "vase", "sweep", {}, {"crumb": 0.01}, {"crumb": "push"})
+                  "vase", "sweep", {}, standoffs or {"crumb": 0.01}, {"crumb": "push"}, class_keys)
     write_model(tmp_path / "m", model)
     return tmp_path / "m"
+
+
+def test_the_task_supplies_its_own_classes():
+    from wary.obstacle_classes.registry import Registry
+    from wary.obstacle_classes.schema import load_class_file
+
+    cat = sweep_catalogue(registry=Registry())
+    assert cat["crumb"].origin == cat["vase"].origin == "supplied" and cat["crumb"].source.startswith(str(CLASS_DIR))
+    # the sweeping task: the crumb attracts (never the default), nothing may touch the vase
+    assert cat["crumb"].params.weight < 0 and cat["crumb"].reach == 0 and not cat["crumb"].spec.collision_check
+    assert cat["vase"].params.weight > 0 and cat["vase"].spec.collision_check
+    assert cat.default_name == "cat"
+    names = {load_class_file(p, registry=Registry())[0].name for p in sorted(CLASS_DIR.glob("*.yaml"))}
+    assert names == {"crumb", "vase"}
+
+
+def test_a_plain_learn_knows_no_task_class(tmp_path):
+    from wary.controller.learning.pipeline import supplied_class_keys
+    from wary.obstacle_classes.catalogue import load_catalogue
+
+    generic = load_catalogue()
+    assert "crumb" not in generic and "vase" not in generic
+    assert catalogue_standoffs(["crumb", "vase"]) == {"crumb": 0.0, "vase": 0.0}
+    assert catalogue_features(["crumb", "vase"]) == {"crumb": "centre", "vase": "centre"}
+    assert supplied_class_keys(["crumb", "vase"], ()) == {}
+    # a model learned without the task's classes: its vase is a point with no margin, not the brush-sized vase
+    vase = load_catalogue(write_model_copy(tmp_path))["vase"]
+    assert vase.origin == "model" and vase.spec.geometry is None and vase.spec.safety_margin == 0.0
+    assert read_model(tmp_path / "m").class_keys is None
+
+
+def test_the_task_model_carries_its_classes(tmp_path):
+    from wary.controller.learning.pipeline import supplied_class_keys
+    from wary.obstacle_classes.catalogue import load_catalogue
+
+    keys = supplied_class_keys(["crumb", "vase", "cat"], (CLASS_DIR,))
+    assert set(keys) == {"crumb", "vase"}  # the cat is a built-in: a model inherits its keys when read
+    assert keys["crumb"] == {"geometry": {"type": "box", "size": [0.01, 0.01, 0.008]}, "safety_margin": 0.0,
+                             "collision_check": False, "catch": 0.004}
+    model_dir = write_model_copy(tmp_path, {"crumb": 0.013}, keys)
+    assert read_model(model_dir).class_keys == keys
+    plain, task = load_catalogue(model_dir), sweep_catalogue()  # the model read without the task's folder
+    for c in ("crumb", "vase"):
+        for k in ("geometry", "safety_margin", "collision_check", "catch", "feature", "standoff"):
+            assert getattr(plain[c].spec, k) == getattr(task[c].spec, k), (c, k)
+    assert plain.default_name == "vase"  # skill.yaml's default_class, as wary learn writes it
 
 
 def test_learn_cli_attract_options(tmp_path, capsys):

@@ -10,9 +10,10 @@ from wary.controller.base.errors import InputError
 from wary.controller.formats.plane import to_base
 from wary.controller.formats.scene import Scene, load_scene
 from wary.controller.tasks.sweep.scene import CRUMB, VASE, PanSpec
+from wary.controller.tasks.sweep.sim.layout import in_pan, pan_region
+from wary.controller.tasks.sweep.wire import PlacementError, parse_placement
 from wary.sim import kinematics as kin
 from wary.sim.layout import Box, Cylinder, layout_scene
-from wary.sim.sweep import PlacementError, in_pan, pan_region, parse_placement
 from wary.sim.world import World
 
 from tests.support.paths import ROOT
@@ -93,7 +94,7 @@ def test_layout_pan_flush_with_the_table_and_objects_on_it():
     assert isinstance(crumb.geometry, Box) and isinstance(vase.geometry, Cylinder)
     assert crumb.mass > 0 and vase.mass > 0
     assert crumb.position[2] == pytest.approx(top + 0.004) and vase.position[2] == pytest.approx(top + 0.015)
-    brush = lay.brush
+    brush = lay.extra  # the sweep layout's own part: the brush
     assert brush.offset[2] - brush.extents[2] / 2 == pytest.approx(-scene.sweep.table_below_plane - 0.0003)
     assert in_pan(np.array([*(lo + hi) / 2, top + 0.004]), top, (lo, hi, floor_z))
     assert not in_pan(np.array([*(lo + hi) / 2, top + 0.02]), top + 0.016, (lo, hi, floor_z))  # on a wall

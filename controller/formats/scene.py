@@ -1,14 +1,19 @@
-"""Scenes: obstacles (class name + position), start, goal and timing, as read from scene YAML."""
+"""Scenes: obstacles (class name + position), start, goal and timing, as read from scene YAML.
+
+A scene YAML may also hold a task's own top-level keys, the scene sections of
+:mod:`wary.controller.formats.sections`; :meth:`Scene.section` returns one.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 from wary.controller.base.errors import InputError
 from wary.controller.base.validation import load_model
-from wary.controller.tasks.sweep.scene import SweepSetup
+from wary.controller.formats.sections import SCENE_KEYS, SECTIONS
 
 
 class ObstacleSpec(BaseModel):
@@ -57,12 +62,15 @@ class Scene(BaseModel):
 
     ``duration`` (s) defaults to the learned skill's demonstrated duration; ``dt`` (s) to the
     controller's step. ``walls`` are polylines drawn in plots and built as bodies by the simulator;
-    ``plane_origin`` places a planar (2-D) scene in the arm's 3-D base frame. ``sweep`` (planar
-    scenes only) adds the sweeping task's brush, dust pan and loose objects
-    (:mod:`wary.controller.tasks.sweep.scene`).
+    ``plane_origin`` places a planar (2-D) scene in the arm's 3-D base frame. Any other key is a
+    registered scene section (:mod:`wary.controller.formats.sections`), validated by its model and
+    kept as pydantic's extra fields (``scene.section(name)``, or ``scene.<name>`` when present);
+    an unregistered key is an "unknown key" error.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # "allow" only so that the validated sections can be kept as extras: _with_sections admits no
+    # key that is neither a field nor a registered section.
+    model_config = ConfigDict(extra="allow", frozen=True)
 
     start: tuple[float, ...]
     goal: tuple[float, ...]
@@ -72,25 +80,82 @@ class Scene(BaseModel):
     frame: str | None = None
     walls: tuple[tuple[tuple[float, float], ...], ...] = ()
     plane_origin: tuple[float, float, float] | None = None
-    sweep: SweepSetup | None = None
 
-    @model_validator(mode="after")
-    def _dims(self) -> Scene:
-        d = len(self.start)
-        if d not in (2, 3):
-            raise ValueError(f"start: expected 2 or 3 coordinates, got {d}")
-        if self.sweep is not None and d != 2:
-            raise ValueError(f"sweep: the sweeping task is planar, but start has {d} coordinates")
-        if len(self.goal) != d:
-            raise ValueError(f"goal: expected {d} coordinates like start, got {len(self.goal)}")
-        for i, ob in enumerate(self.obstacles):
-            if ob.dim != d:
-                raise ValueError(f"obstacles[{i}].position: expected {d} coordinates like start, got {ob.dim}")
-        return self
+    @model_validator(mode="wrap")
+    @classmethod
+    def _with_sections(cls, data, handler):
+        """Validate the scene's own keys, then each section with its model; errors in pydantic's order.
+
+        Errors come as pydantic lists them for fields: the scene's keys, then the sections, then
+        the unknown keys; the dimension checks run only when all of them are valid.
+        """
+        if not isinstance(data, dict):
+            return handler(data)
+        own = {k: v for k, v in data.items() if k in cls.model_fields}
+        errors: list[dict] = []
+        scene = None
+        try:
+            scene = handler(own)
+        except ValidationError as exc:
+            errors += exc.errors()
+        sections, unknown = {}, []
+        for key, value in data.items():
+            if key in cls.model_fields or value is None:  # a null section is an absent one, as with a field
+                continue
+            section = SECTIONS.find(key) if isinstance(key, str) else None
+            if section is None:
+                unknown.append({"type": "extra_forbidden", "loc": (key,), "msg": "Extra inputs are not permitted",
+                                "input": value})
+                continue
+            try:
+                sections[key] = section.model.model_validate(value)
+            except ValidationError as exc:
+                errors += [dict(e, loc=(key, *e["loc"])) for e in exc.errors()]
+        errors += unknown
+        if errors:
+            raise ValidationError.from_exception_data(cls.__name__, [_relocated(e) for e in errors])
+        scene.__pydantic_extra__.update(sections)
+        _check_dims(scene)
+        return scene
+
+    def section(self, name: str) -> BaseModel | None:
+        """The validated value of scene section ``name``, or None if this scene has none."""
+        return (self.__pydantic_extra__ or {}).get(name)
+
+    @property
+    def sections(self) -> dict[str, BaseModel]:
+        """The scene's sections by name (see :mod:`wary.controller.formats.sections`)."""
+        return dict(self.__pydantic_extra__ or {})
 
     @property
     def dim(self) -> int:
         return len(self.start)
+
+
+SCENE_KEYS.update(Scene.model_fields)
+
+
+def _relocated(error: dict) -> InitErrorDetails:
+    """One of pydantic's error dicts as the details of a new ValidationError, with its type and message."""
+    template = str(error["msg"]).replace("{", "{{").replace("}", "}}")  # the message is final, not a template
+    return InitErrorDetails(type=PydanticCustomError(error["type"], template), loc=tuple(error["loc"]),
+                            input=error.get("input"))
+
+
+def _check_dims(scene: Scene) -> None:
+    """Raise ValueError unless start, goal and obstacles agree on 2 or 3 coordinates and the sections accept it."""
+    d = len(scene.start)
+    if d not in (2, 3):
+        raise ValueError(f"start: expected 2 or 3 coordinates, got {d}")
+    for name, value in scene.sections.items():
+        check = SECTIONS.get(name).check
+        if check is not None:
+            check(scene, value)
+    if len(scene.goal) != d:
+        raise ValueError(f"goal: expected {d} coordinates like start, got {len(scene.goal)}")
+    for i, ob in enumerate(scene.obstacles):
+        if ob.dim != d:
+            raise ValueError(f"obstacles[{i}].position: expected {d} coordinates like start, got {ob.dim}")
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -14,7 +14,7 @@ import hashlib
 import logging
 import os
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from wary.controller.base.errors import InputError
@@ -46,10 +46,13 @@ def demos_key(demo_dir: str | Path) -> str:
 
 
 def cached_model(demo_dir: str | Path, cache_root: str | Path | None = None,
-                 on_stage: Callable[[str], None] | None = None, key: str | None = None) -> tuple[Path, bool]:
+                 on_stage: Callable[[str], None] | None = None, key: str | None = None,
+                 class_dirs: Sequence[str | Path] = ()) -> tuple[Path, bool]:
     """The model learned from ``demo_dir``, learning it on a cache miss; returns (model dir, was cached).
 
-    key: the cache entry's name under ``<cache root>/models/`` (default :func:`demos_key`).
+    key: the cache entry's name under ``<cache root>/models/`` (default :func:`demos_key`; a caller
+    passing ``class_dirs`` keys it on them too).
+    class_dirs: class folders to learn with (:func:`wary.controller.learning.pipeline.learn`).
     """
     from wary.controller.formats.demonstrations import load_demo_dir
     from wary.controller.learning.pipeline import learn
@@ -63,7 +66,7 @@ def cached_model(demo_dir: str | Path, cache_root: str | Path | None = None,
     tmp = final.parent / f".{final.name}.{os.getpid()}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        model = learn(load_demo_dir(demo_dir), on_stage=on_stage)
+        model = learn(load_demo_dir(demo_dir), on_stage=on_stage, class_dirs=class_dirs)
         write_model(tmp, model)
         try:
             tmp.rename(final)

@@ -10,27 +10,34 @@
 4. The default class (for unknown labels) is the repelling class demonstrated with the largest
    clearance.
 
-**Attracting classes.** A class whose demonstrations go *towards* its objects (the sweeping task's
-crumb: the person brings the brush onto it) is learned with a negative weight: its Gaussian term
+**Attracting classes.** A class whose demonstrations go *towards* its objects (an object the task
+is to push: the person brings the tool onto it) is learned with a negative weight: its Gaussian term
 attracts. Which classes attract is inferred from the demonstrations (:func:`response_signs`: the
 demonstrated paths pass closer to the object than the nominal skill does, by more than
 ``ATTRACT_THRESHOLD`` at the median) unless ``LearnOptions.attract`` names them.
 
-**Standoffs.** A class with a ``standoff`` (the built-in crumb: 1 cm, where the brush's face meets
-it) is learned with its term centred that far behind the object along the nominal path, the same
+**Standoffs.** A class with a ``standoff`` (e.g. where a tool's face meets the object it pushes)
+is learned with its term centred that far behind the object along the nominal path, the same
 anchor the controller uses (:meth:`wary.controller.obstacles.terms.HorizonObstacles.centre_anchors`),
-and the model's class file records it. Standoffs come from the class catalogue (built-ins and
-plugins) unless ``LearnOptions.standoff`` gives them. A class the catalogue gives ``feature: push``
-(the crumb) is fitted with that centre anchor and written with ``feature: push``; its ``catch``
-(the lateral dead zone) is inherited from the catalogue and is not part of the fit.
+and the model's class file records it. Standoffs come from the class catalogue (built-ins, plugins
+and the caller's ``class_dirs``) unless ``LearnOptions.standoff`` gives them. A class the catalogue
+gives ``feature: push`` is fitted with that centre anchor and written with ``feature: push``; its
+``catch`` (the lateral dead zone) comes from the catalogue and is not part of the fit.
+
+**A task's own classes.** ``learn(..., class_dirs=...)`` adds class folders (a task's classes, which
+the generic catalogue does not hold) to the catalogue the fit reads; the learned class files then
+carry those classes' own keys (:func:`supplied_class_keys`: geometry, safety margin, collision check,
+catch), so that the model runs the same wherever it is read, without the folders. A class no
+folder defines is learned as before: built-ins give it their keys when the model is read.
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 from wary.controller.base.errors import InputError
@@ -39,6 +46,7 @@ from wary.controller.ioc.fit import FitResult, Progress, fit, refine
 from wary.controller.ioc.loss import DemoProblem, loss
 from wary.controller.ioc.params import ParamLayout
 from wary.controller.learning.options import LearnOptions
+from wary.controller.model.files import CARRIED_KEYS
 from wary.controller.model.types import ClassParams, ControllerSettings, Model
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.path_frame import path_frames
@@ -94,25 +102,47 @@ def min_clearance(path: np.ndarray, position: np.ndarray) -> float:
     return float(np.min(np.linalg.norm(path - position, axis=1)))
 
 
-def catalogue_standoffs(classes: list[str]) -> dict[str, float]:
-    """The standoff (m) of each class the class catalogue knows (built-ins and plugins); 0 for the others."""
+def catalogue_standoffs(classes: list[str], class_dirs: Sequence[str | Path] = ()) -> dict[str, float]:
+    """The standoff (m) of each class the catalogue knows (built-ins, plugins, ``class_dirs``); 0 for the others."""
     from wary.obstacle_classes.catalogue import load_catalogue
 
-    cat = load_catalogue()
+    cat = load_catalogue(class_dirs=class_dirs)
     return {c: float(cat[c].spec.standoff) if c in cat and cat[c].spec.feature in ("centre", "push") else 0.0
             for c in classes}
 
 
-def catalogue_features(classes: list[str]) -> dict[str, str]:
+def catalogue_features(classes: list[str], class_dirs: Sequence[str | Path] = ()) -> dict[str, str]:
     """The feature a learned class runs with: ``push`` if the catalogue's class of that name pushes, else ``centre``.
 
     A ``push`` class is learned with its centre anchor (the standoff point): the demonstrations do
     not show the pushed object moving, so its lateral dead zone (``catch``) is not part of the fit.
+    ``class_dirs``: further class folders, as for :func:`catalogue_standoffs`.
     """
     from wary.obstacle_classes.catalogue import load_catalogue
 
-    cat = load_catalogue()
+    cat = load_catalogue(class_dirs=class_dirs)
     return {c: "push" if c in cat and cat[c].spec.feature == "push" else "centre" for c in classes}
+
+
+def supplied_class_keys(classes: list[str], class_dirs: Sequence[str | Path]) -> dict[str, dict]:
+    """Per class defined in ``class_dirs``, the keys of :data:`CARRIED_KEYS` its definition sets (YAML values).
+
+    These go into the learned class files (:func:`wary.controller.model.files.class_document`), so
+    that a model learned with a task's classes carries their shape and margins; a mesh geometry is
+    written with its file's absolute path.
+    """
+    if not class_dirs:
+        return {}
+    from wary.obstacle_classes.catalogue import load_catalogue
+
+    cat = load_catalogue(class_dirs=class_dirs)
+    out = {}
+    for c in classes:
+        if c in cat and cat[c].origin == "supplied":
+            spec = cat[c].spec
+            dumped = spec.model_dump(mode="json", include=set(CARRIED_KEYS) & spec.model_fields_set)
+            out[c] = {k: dumped[k] for k in CARRIED_KEYS if k in dumped}
+    return out
 
 
 def with_standoffs(problem: DemoProblem, standoffs: dict[str, float]) -> DemoProblem:
@@ -143,8 +173,13 @@ def response_signs(problems: list[DemoProblem], classes: list[str],
 
 
 def learn(demos: list[Demonstration], options: LearnOptions | None = None,
-          progress: Progress | None = None, on_stage: Callable[[str], None] | None = None) -> Model:
-    """Learn a model from demonstrations (see the module docstring)."""
+          progress: Progress | None = None, on_stage: Callable[[str], None] | None = None, *,
+          class_dirs: Sequence[str | Path] = ()) -> Model:
+    """Learn a model from demonstrations (see the module docstring).
+
+    ``class_dirs``: class folders besides the built-ins and plugins (a task's own classes); they shape
+    the fit and the learned class files carry their keys (see the module docstring).
+    """
     options = options or LearnOptions()
     stage = on_stage or (lambda _msg: None)
     t0 = time.perf_counter()
@@ -160,7 +195,7 @@ def learn(demos: list[Demonstration], options: LearnOptions | None = None,
         raise InputError(f"attract: no demonstration shows class {', '.join(map(repr, unknown))} "
                          f"(classes: {', '.join(classes) or 'none'})", field="attract")
     signs = response_signs(problems, classes, options.attract)
-    standoffs = dict(options.standoff) if options.standoff is not None else catalogue_standoffs(classes)
+    standoffs = dict(options.standoff) if options.standoff is not None else catalogue_standoffs(classes, class_dirs)
     standoffs = {c: float(standoffs.get(c, 0.0)) for c in classes}
     problems = [with_standoffs(p, standoffs) for p in problems]
     fitted: dict[str, ClassParams] = {}
@@ -204,8 +239,9 @@ def learn(demos: list[Demonstration], options: LearnOptions | None = None,
     report["seconds"] = round(time.perf_counter() - t0, 2)
     report["skill"] = options.skill
     report["denoise"] = options.denoise if len([x for x in demos if x.is_nominal]) >= 2 else "mean"
-    features = catalogue_features(classes)
+    features = catalogue_features(classes, class_dirs)
     for c, f in features.items():
         report["classes"].setdefault(c, {})["feature"] = f
     return Model(skill, d, curve.duration, settings, q, fitted, default_class, demos[0].frame, report,
-                 {c: v for c, v in standoffs.items() if v > 0}, {c: f for c, f in features.items() if f != "centre"})
+                 {c: v for c, v in standoffs.items() if v > 0}, {c: f for c, f in features.items() if f != "centre"},
+                 supplied_class_keys(classes, class_dirs) or None)

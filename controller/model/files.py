@@ -14,7 +14,9 @@ directory holding anything else is refused rather than replaced.
 A learned class uses the paper's feature ``x - O`` (``feature: centre``), the feature it was
 learned with, and gives its covariance in the path frame (``frame: path``,
 :mod:`wary.controller.problem.path_frame`); it inherits geometry and safety margin from a
-built-in class of the same name, so the collision check still sees the object's shape.
+built-in class of the same name, so the collision check still sees the object's shape. A class
+learned from a class definition the learner was given (a task's own class, ``Model.class_keys``)
+carries that definition's keys of :data:`CARRIED_KEYS` in its file instead.
 """
 
 from __future__ import annotations
@@ -110,9 +112,15 @@ class SkillFile(BaseModel):
         return self
 
 
-def class_document(name: str, params: ClassParams, standoff: float = 0.0, feature: str = "centre") -> dict:
+#: The keys of a class definition besides its reward that a learned class file may carry
+#: (``Model.class_keys``), in the order they are written.
+CARRIED_KEYS = ("geometry", "safety_margin", "collision_check", "catch")
+
+
+def class_document(name: str, params: ClassParams, standoff: float = 0.0, feature: str = "centre",
+                   carried: dict | None = None) -> dict:
     """The YAML document of one learned class: a Gaussian term on the ``centre`` (or ``push``) feature,
-    centred ``standoff`` m behind the object."""
+    centred ``standoff`` m behind the object; ``carried``: its keys of :data:`CARRIED_KEYS` (YAML values)."""
     doc = {
         "name": name,
         "plugin": "gaussian",
@@ -125,6 +133,7 @@ def class_document(name: str, params: ClassParams, standoff: float = 0.0, featur
     }
     if standoff > 0:
         doc["standoff"] = float(standoff)
+    doc.update({k: carried[k] for k in CARRIED_KEYS if k in (carried or {})})
     return doc
 
 
@@ -186,7 +195,8 @@ def write_model(directory: str | Path, model: Model) -> Path:
     for name, params in sorted(model.classes.items()):
         standoff = (model.standoffs or {}).get(name, 0.0)
         feature = (model.features or {}).get(name, "centre")
-        text = LEARNED_HEADER + yaml.safe_dump(class_document(name, params, standoff, feature), sort_keys=False)
+        doc = class_document(name, params, standoff, feature, (model.class_keys or {}).get(name))
+        text = LEARNED_HEADER + yaml.safe_dump(doc, sort_keys=False)
         files[f"obstacle_classes/{name}.yaml"] = text.encode("utf-8")
     s = model.settings
     doc = {
@@ -233,6 +243,7 @@ def read_model(directory: str | Path) -> Model:
     classes = {}
     standoffs = {}
     features = {}
+    carried = {}
     for name in spec.classes:
         cpath = directory / "obstacle_classes" / f"{name}.yaml"
         if not cpath.is_file():
@@ -248,5 +259,9 @@ def read_model(directory: str | Path) -> Model:
             standoffs[name] = float(definition.spec.standoff)
         if definition.spec.feature != "centre":
             features[name] = definition.spec.feature
+        own = set(CARRIED_KEYS) & definition.spec.model_fields_set
+        if own:
+            dumped = definition.spec.model_dump(mode="json", include=own)
+            carried[name] = {k: dumped[k] for k in CARRIED_KEYS if k in dumped}
     return Model(skill, d, spec.duration, settings, np.diag(Q).copy(), classes, spec.default_class, spec.frame,
-                 spec.training, standoffs, features)
+                 spec.training, standoffs, features, carried or None)

@@ -60,6 +60,10 @@ class Model:
     q: (d,) diagonal of Q. classes: learned class parameters by name.
     default_class: class for unknown labels, or None (the catalogue's rule decides).
     frame: the demonstrations' frame. training: a report of the fit.
+    standoffs: class -> standoff, m (classes with one). features: class -> feature (those not ``centre``).
+    class_keys: class -> the further keys its class file carries (geometry, safety_margin,
+        collision_check, catch; :data:`wary.controller.model.files.CARRIED_KEYS`), for classes
+        learned from a definition the learner was given.
     """
 
     skill: SkillModel
@@ -73,3 +77,4 @@ class Model:
     training: dict | None = None
     standoffs: dict[str, float] | None = None
     features: dict[str, str] | None = None
+    class_keys: dict[str, dict] | None = None

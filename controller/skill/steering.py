@@ -240,7 +240,7 @@ def grid_tune(
     betas: Sequence[float] = DEFAULT_BETAS,
     n_resample: int = 100,
     n_steps: int = 250,
-    sweeps: int = 5,
+    rounds: int = 5,
 ) -> dict[str, SteeringParams]:
     """Grid-tune (gamma, beta) per obstacle class on training demonstrations.
 
@@ -248,8 +248,8 @@ def grid_tune(
     ----------
     model: the nominal skill.  demos, classes: as for ``steering_loss``.
     gammas, betas: the grid.  n_resample, n_steps: as for ``steering_loss``.
-    sweeps: at most this many coordinate-descent sweeps over the classes (each class is tuned
-        with the others held at their current values); they stop when a sweep changes nothing.
+    rounds: at most this many coordinate-descent rounds over the classes (each class is tuned
+        with the others held at their current values); they stop when a round changes nothing.
         Only demonstrations that mix classes need more than one.
 
     Returns class name -> SteeringParams. Without mixed scenes each class gets the grid point of
@@ -269,7 +269,7 @@ def grid_tune(
     params = {c: SteeringParams(float(grid[0][0]), float(grid[0][1])) for c in order}
     index = dict.fromkeys(order, 0)
     mixed = any(len(set(d[3])) > 1 for d in checked)
-    for _ in range(sweeps if mixed else 1):
+    for _ in range(rounds if mixed else 1):
         changed = False
         for cls in order:
             total = np.zeros(len(grid))
@@ -285,7 +285,7 @@ def grid_tune(
                 b[:, mine] = np.array([p[1] for p in grid])[:, None]
                 total += _demo_errors(model, demo, g, b, n_resample, n_steps)
             best = int(np.argmin(total))
-            # keep the incumbent on a tie, so that sweeps cannot cycle between equal points
+            # keep the incumbent on a tie, so that rounds cannot cycle between equal points
             if total[best] < total[index[cls]]:
                 index[cls] = best
                 params[cls] = SteeringParams(float(grid[best][0]), float(grid[best][1]))

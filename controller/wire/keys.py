@@ -29,12 +29,9 @@ MOVE_CP = "move_cp"
 SCENE_OBSTACLES = "scene/obstacles"
 CONTROLLER_GOAL = "controller/goal"
 CONTROLLER_STATUS = "controller/status"
-#: Simulator diagnostics (std_msgs/String, one JSON object): not a dVRK topic.
+#: Simulator diagnostics (std_msgs/String, one JSON object): not a dVRK topic. A task's simulator
+#: rig names its own keys (:mod:`wary.sim.rigs`).
 SIM_STATUS = "sim/status"
-#: The sweeping task's simulator keys (std_msgs/String, JSON; see ``wary.sim.sweep``): loose objects'
-#: poses, touches and whether they are in the dust pan; and the request that places them.
-SIM_OBJECTS = "sim/objects"
-SIM_PLACE_OBJECTS = "sim/place_objects"
 
 _SEGMENT = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_\-.~]*$")
 

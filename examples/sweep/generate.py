@@ -5,7 +5,8 @@
 The task (the last section of the paper): sweep with a small brush held by the da Vinci from P_I to a
 dust pan 14 cm away; objects of class ``crumb`` (object A) must end in the pan, objects of class
 ``vase`` (object B) must never be touched. The seeded human-like demonstrator
-(``wary.sim.demonstrator``, ``sweep_board()`` and ``sweep_responses()``) makes, with hand tremor,
+(``wary.sim.demonstrator``, with the task's ``sweep_board()`` and ``sweep_responses()`` of
+``wary.controller.tasks.sweep.demonstrator``) makes, with hand tremor,
 timing variation and trial-to-trial variation of its response:
 
 * 6 sweeps over an empty table (they teach the nominal skill);
@@ -29,7 +30,8 @@ from pathlib import Path
 import yaml
 from wary.controller.formats.demonstrations import write_demonstration
 from wary.controller.formats.scene import ObstacleSpec
-from wary.sim.demonstrator import Demonstrator, sweep_board, sweep_responses
+from wary.controller.tasks.sweep.demonstrator import sweep_board, sweep_responses
+from wary.sim.demonstrator import Demonstrator
 
 ROOT = Path(__file__).resolve().parent
 PLANE_ORIGIN = [-0.065, 0.0, -0.15]  # m: the stroke is centred under the RCM, 15 cm below it

@@ -3,7 +3,8 @@
 Adds to :class:`~wary.controller.client.controller.ControllerClient` a subscriber to
 ``<arm>/sim/objects`` (the loose objects' poses, touches and ``in_pan``), a recorder of
 ``scene/obstacles`` (each object's track while recording) and a publisher of
-``<arm>/sim/place_objects`` (formats in ``wary.sim.sweep``). Callbacks only store what arrives.
+``<arm>/sim/place_objects`` (formats in :mod:`wary.controller.tasks.sweep.wire`). Callbacks only store
+what arrives.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import time
 
 import numpy as np
 from wary.controller.client.controller import ControllerClient, wait_until
+from wary.controller.tasks.sweep.wire import SIM_OBJECTS, SIM_PLACE_OBJECTS
 from wary.controller.wire import codec, keys
 from wary.controller.wire.errors import DecodeError
 
@@ -26,13 +28,13 @@ class SweepClient(ControllerClient):
         self.tracks: list[tuple[float, dict[str, np.ndarray]]] = []  # (arrival, id -> position), while recording
         k = keys.key
         self._subs += [
-            self.session.declare_subscriber(k(arm, keys.SIM_OBJECTS), self._on_objects),
+            self.session.declare_subscriber(k(arm, SIM_OBJECTS), self._on_objects),
             self.session.declare_subscriber(k(None, keys.SCENE_OBSTACLES), self._on_detections),
         ]
         import zenoh
 
-        self._pubs[keys.SIM_PLACE_OBJECTS] = self.session.declare_publisher(
-            k(arm, keys.SIM_PLACE_OBJECTS), congestion_control=zenoh.CongestionControl.BLOCK)
+        self._pubs[SIM_PLACE_OBJECTS] = self.session.declare_publisher(
+            k(arm, SIM_PLACE_OBJECTS), congestion_control=zenoh.CongestionControl.BLOCK)
 
     def _on_objects(self, sample) -> None:
         try:
@@ -63,7 +65,7 @@ class SweepClient(ControllerClient):
         """Ask the simulator to put objects (id -> ((x, y) m in ``PSM1_base``, yaw rad)) at rest on the table."""
         doc = {"seq": int(seq), "objects": {oid: {"position": [float(v) for v in np.asarray(xy)[:2]], "yaw": float(yaw)}
                                             for oid, (xy, yaw) in objects.items()}}
-        self._pubs[keys.SIM_PLACE_OBJECTS].put(codec.encode_string(json.dumps(doc)))
+        self._pubs[SIM_PLACE_OBJECTS].put(codec.encode_string(json.dumps(doc)))
 
     def wait_placed(self, seq: int, timeout: float, still: float = 0.002) -> dict | None:
         """Wait until the simulator reports placement ``seq`` with every object slower than ``still`` m/s."""

@@ -1,4 +1,8 @@
-"""``wary sweep [--trials N] [--seed S] [--gui] [--json] [--plot OUT.png]``: the sweeping task, end to end."""
+"""``wary sweep [--trials N] [--seed S] [--gui] [--json] [--plot OUT.png]``: the sweeping task, end to end.
+
+A task's command: this module is the entry point ``sweep`` of the group ``wary.commands``
+(pyproject.toml), which :mod:`wary.controller.cli` adds to ``wary``'s sub-commands.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +10,13 @@ import argparse
 import json
 import sys
 
+#: The sub-command's name (the entry point's name).
+name = "sweep"
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
-        "sweep",
+        name,
         help="the sweeping task: learn, start the simulator and the controller, sweep crumbs into the pan",
         description=(
             "Learn from examples/sweep/demos (cached after the first run), start `wary sim` with the sweep scene "

@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from wary.controller.tasks.sweep.scene import CRUMB, VASE
+from wary.controller.tasks.sweep.scene import CRUMB, VASE, sweep_setup
 
 
 def brush_outline(brush) -> np.ndarray:
@@ -33,7 +33,7 @@ def plot_trial(out: str | Path, scene, data: dict, result, model_dir: str | Path
     from wary.controller.base.atomic import atomic_write_bytes
 
     mm = 1000.0
-    setup = scene.sweep
+    setup = sweep_setup(scene)
     pan = setup.pan
     fig, ax = plt.subplots(figsize=(8.0, 5.2))
     lo, hi = pan.inner()

@@ -2,8 +2,8 @@
 
 1. **Learn** the model from the sweep demonstrations (``examples/sweep/demos``; cached, :mod:`.model`):
    the nominal sweep, ``vase`` (repels) and ``crumb`` (attracts: inferred from the demonstrations,
-   see :func:`wary.controller.learning.pipeline.response_signs`; a ``push`` term with the built-in crumb's
-   standoff and catch).
+   see :func:`wary.controller.learning.pipeline.response_signs`; a ``push`` term with the task's crumb
+   class's standoff and catch, :mod:`.classes`).
 2. **Start** ``wary sim`` with the sweep scene (brush, pan, loose crumb and vase) and ``wary run``
    with the model as processes, Zenoh peers on loopback, the same way ``wary demo`` does. One pair
    serves every trial.
@@ -109,6 +109,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
     from wary.controller.formats.scene import load_scene
     from wary.controller.tasks.sweep.client import SweepClient
     from wary.controller.tasks.sweep.model import sweep_model
+    from wary.controller.tasks.sweep.scene import sweep_setup
 
     for path, what in ((opts.demos, "demonstrations folder"), (opts.scene, "scene file")):
         if not Path(path).exists():
@@ -117,7 +118,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
     if opts.trials < 1:
         raise InputError(f"expected at least one trial, got {opts.trials}", field="--trials")
     scene = load_scene(opts.scene)
-    if scene.sweep is None:
+    setup = sweep_setup(scene)
+    if setup is None:
         raise InputError("not a sweeping-task scene (no sweep: section)", file=opts.scene, field="sweep")
     origin = plane_origin_of(scene)
     t0 = time.monotonic()
@@ -128,7 +130,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
         say(f"model: {model_dir} ({'cached' if cached else f'learned in {time.monotonic() - t0:.0f} s'})")
     places = demonstrated_places(load_demo_dir(opts.demos))
     objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
-               if scene.sweep.object_for(o.class_name) is not None]
+               if setup.object_for(o.class_name) is not None]
     if not objects:
         raise InputError("the scene has no loose objects to sweep", file=opts.scene, field="obstacles")
     rng = np.random.default_rng(opts.seed)

@@ -39,6 +39,7 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from wary.controller.formats.sections import SceneSection
 
 #: The class of object A (swept into the pan) and of object B (never touched).
 CRUMB = "crumb"
@@ -145,3 +146,21 @@ class SweepSetup(BaseModel):
     def object_for(self, class_name: str) -> BoxObject | CylinderObject | None:
         """The loose-object description of a class, or None for a static obstacle."""
         return self.objects.get(class_name)
+
+
+#: The scene key of the sweeping task.
+SWEEP = "sweep"
+
+
+def _planar(scene, setup: SweepSetup) -> None:
+    if scene.dim != 2:
+        raise ValueError(f"sweep: the sweeping task is planar, but start has {scene.dim} coordinates")
+
+
+#: The ``sweep:`` scene section (entry point ``wary.scene_sections``: ``sweep``).
+SECTION = SceneSection(SWEEP, SweepSetup, _planar)
+
+
+def sweep_setup(scene) -> SweepSetup | None:
+    """A scene's ``sweep`` section, or None if it is not a sweeping-task scene."""
+    return None if scene is None else scene.section(SWEEP)

@@ -124,7 +124,7 @@ def score(index: int, placements: Sequence[ObjectPlacement], report: Mapping, to
 
     Parameters
     ----------
-    report: the ``<arm>/sim/objects`` JSON document after the trial (see ``wary.sim.sweep``).
+    report: the ``<arm>/sim/objects`` JSON document after the trial (see :mod:`wary.controller.tasks.sweep.wire`).
     to_plane: maps base-frame points (n, 3) m to plane coordinates (n, 2) m.
     tool_path: the measured tool tip (n, 2), m, plane coordinates, for the closest approach to the vase.
     """

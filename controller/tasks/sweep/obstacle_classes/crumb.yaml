@@ -1,8 +1,9 @@
 # Object A of the sweeping task: a crumb (a 10 x 10 x 8 mm plastic block) that the brush pushes into the
 # dust pan. An attracting term (negative weight) on the line just behind it (standoff, catch) brings
-# the brush to its back, and the nominal's progress pushes it on; a model's learned "crumb" replaces
-# the reward and keeps this geometry, standoff, catch and collision_check. The robot is meant to touch
-# it, so the controller's safety check leaves it out.
+# the brush to its back, and the nominal's progress pushes it on. A class of the task, not a built-in
+# (controller/tasks/sweep/classes.py): the task learns with it, and its model's learned "crumb"
+# replaces the reward and carries this geometry, standoff, catch and collision_check. The robot is
+# meant to touch it, so the controller's safety check leaves it out.
 name: crumb
 plugin: gaussian
 parameters:

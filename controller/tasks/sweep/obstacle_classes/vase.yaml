@@ -1,9 +1,10 @@
 # Object B of the sweeping task: a vase (2 cm across, 3 cm tall) that nothing may touch. The safety
 # margin makes the controller's tip check stand for the 3 cm brush the tool holds: a tip closer than
 # 32 mm to the vase's axis (4 mm tip + 18 mm margin + 10 mm radius) is a protective stop, the brush's
-# farthest corner (20.3 mm from the tip, its V face's end) still 1.7 mm from the vase. A model's
-# learned "vase" replaces the reward and keeps this geometry and margin. (The cat, reach 30 mm +
-# margin 10 mm, stays the built-in default class for unknown labels: 20 + 18 mm here.)
+# farthest corner (20.3 mm from the tip, its V face's end) still 1.7 mm from the vase. A class of the
+# task, not a built-in (controller/tasks/sweep/classes.py): the task's model's learned "vase" replaces
+# the reward and carries this geometry and margin. (The cat, reach 30 mm + margin 10 mm, stays the
+# default class for unknown labels: 20 + 18 mm here.)
 name: vase
 plugin: gaussian
 parameters:

@@ -1,55 +1,30 @@
-"""The sweeping task's scene in ``PSM1_base`` (pure numpy; PyBullet builds it in :mod:`.sweep_rig`).
+"""The sweeping task's scene in ``PSM1_base`` (pure numpy; PyBullet builds it in :mod:`.rig`).
 
 A scene with a ``sweep`` section (:mod:`wary.controller.tasks.sweep.scene`) is laid out as:
 
 * the table, its top ``sweep.table_below_plane`` below the tool's plane;
-* the brush, a box hanging from the tool tip to ``brush.press`` below the table top;
+* the brush, a box hanging from the tool tip to ``brush.press`` below the table top
+  (:class:`BrushBody`, the layout's ``extra``);
 * the dust pan: a 1 mm floor plate whose top is flush with the table top, and three walls (back,
-  left, right) standing on it, the mouth open towards -x;
+  left, right) standing on it, the mouth open towards -x (the layout's ``fixtures``, named ``pan``);
 * each obstacle whose class is in ``sweep.objects`` as a loose body standing on the table at its
   scene position (x, y), with its shape, mass and friction; other obstacles as in any scene.
 
-Wire formats of the simulator's sweep keys (std_msgs/String holding one JSON object):
-
-``<arm>/sim/place_objects`` (a client asks; the simulator obeys on its next physics step)::
-
-    {"seq": 7, "objects": {"crumb_0": {"position": [x, y], "yaw": 0.3}, "vase_1": {"position": [x, y]}}}
-
-puts each named loose object (ids as on ``scene/obstacles``) at rest, standing on the table at
-(x, y) m in ``PSM1_base``, turned by ``yaw`` rad (default 0) about z; and resets every loose
-object's touch counters. ``seq`` (an integer) is echoed as ``placement`` in the report below. A
-request that does not parse, names an unknown id or puts an object outside the table is dropped
-whole and counted (``dropped.place_objects`` in ``<arm>/sim/status``).
-
-``<arm>/sim/objects`` (the simulator publishes at 10 Hz and right after a placement)::
-
-    {"sim_time": 12.345, "placement": 7,
-     "pan": {"lower": [x, y], "upper": [x, y], "floor_z": z},
-     "objects": [{"id": "crumb_0", "class": "crumb", "position": [x, y, z], "yaw": 0.31,
-                  "speed": 0.0, "in_pan": false, "touches": {"brush": 812, "pan": 40}}, ...]}
-
-Positions m in ``PSM1_base``, speed m/s; ``in_pan``: the object's centre is over the pan's floor
-and its bottom within ``IN_PAN_HEIGHT`` of it. ``touches`` counts, since the last placement, the
-1 ms physics steps in which the object touched each other thing: ``arm`` (the PSM's links),
-``brush``, ``pan``, ``wall`` or another obstacle's id; the table it stands on is not counted.
+The messages of the simulator's sweep keys are in :mod:`wary.controller.tasks.sweep.wire`.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from wary.controller.formats.plane import to_base
 from wary.controller.formats.scene import Scene
-from wary.controller.tasks.sweep.scene import IN_PAN_HEIGHT, BoxObject, PanSpec, SweepSetup
+from wary.controller.tasks.sweep.scene import IN_PAN_HEIGHT, SWEEP, BoxObject, PanSpec, SweepSetup, sweep_setup
 from wary.sim.layout import (
-    TABLE_SIZE,
     Box,
     BoxBody,
-    BrushBody,
     Cylinder,
     GeometryHook,
     PlacedObstacle,
@@ -57,6 +32,45 @@ from wary.sim.layout import (
     table_body,
     wall_bodies,
 )
+
+V_PLATE = 0.002  # m, thickness of the plates that make a brush's V face
+
+
+@dataclass(frozen=True)
+class BrushBody:
+    """A brush held by the tool, its centre ``offset`` (3,) m from the tool tip in ``PSM1_base`` axes
+    (it stays level): ``extents`` (3,) m (depth x, width y, height z); its face a V of ``v_angle``
+    rad per half (two boxes, the middle set back; 0: one box); ``mass`` kg, lateral ``friction``,
+    soft-contact ``stiffness`` N/m and ``damping`` N s/m (compliant bristles)."""
+
+    extents: np.ndarray
+    offset: np.ndarray
+    mass: float
+    friction: float
+    stiffness: float
+    damping: float
+    v_angle: float = 0.0
+
+    def parts(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """The boxes making the brush: (centre (3,) m in the brush frame, full extents (3,) m, yaw rad).
+
+        The block itself (``depth`` x ``width``), and with a V two plates ``V_PLATE`` thick in front
+        of it whose front faces run from the middle of the block's face (x = depth/2, y = 0) to its
+        ends, ``width/2 tan(v_angle)`` further forward.
+        """
+        d, w, h = (float(v) for v in self.extents)
+        a = float(self.v_angle)
+        out = [(np.zeros(3), np.array([d, w, h]), 0.0)]
+        if a <= 0:
+            return out
+        length = (w / 2) / math.cos(a)
+        for side in (1.0, -1.0):
+            mid = np.array([d / 2 + (w / 4) * math.tan(a), side * w / 4])  # middle of this half's front face
+            normal = np.array([math.cos(a), -side * math.sin(a)])  # its outward (forward) normal
+            c = mid - normal * V_PLATE / 2
+            out.append((np.array([c[0], c[1], 0.0]), np.array([V_PLATE, length, h]), -side * a))
+        return out
+
 
 PAN_FLOOR_THICKNESS = 0.001  # m
 PAN = "pan"
@@ -100,8 +114,8 @@ def loose_geometry(obj) -> Box | Cylinder:
 
 
 def sweep_layout(scene: Scene, plane_origin: np.ndarray, geometry_for: GeometryHook) -> SceneLayout:
-    """Lay out a scene with a ``sweep`` section (see the module docstring)."""
-    setup = scene.sweep
+    """Lay out a scene with a ``sweep`` section (see the module docstring); ``plane_origin`` (3,) m."""
+    setup = sweep_setup(scene)
     assert setup is not None
     top = table_top_of(setup, plane_origin)
     obstacles = []
@@ -123,14 +137,10 @@ def sweep_layout(scene: Scene, plane_origin: np.ndarray, geometry_for: GeometryH
         tuple(obstacles),
         to_base(np.array(scene.start), plane_origin)[0],
         to_base(np.array(scene.goal), plane_origin)[0],
-        brush_body(setup),
         pan_bodies(setup.pan, plane_origin, top),
+        rig=SWEEP,
+        extra=brush_body(setup),
     )
-
-
-def obstacle_id(class_name: str, index: int) -> str:
-    """The id of obstacle ``index`` on ``scene/obstacles`` and in the sweep reports."""
-    return f"{class_name}_{index}"
 
 
 def pan_region(layout: SceneLayout) -> tuple[np.ndarray, np.ndarray, float] | None:
@@ -153,57 +163,3 @@ def in_pan(position: np.ndarray, bottom: float, region: tuple[np.ndarray, np.nda
     return bool(np.all(p[:2] >= lo) and np.all(p[:2] <= hi) and bottom - floor <= IN_PAN_HEIGHT)
 
 
-@dataclass(frozen=True)
-class Placement:
-    """One object of a ``place_objects`` request: obstacle ``index``, base-frame (x, y) m, ``yaw`` rad."""
-
-    index: int
-    xy: np.ndarray
-    yaw: float
-
-
-class PlacementError(ValueError):
-    """A ``place_objects`` request that cannot be obeyed; the message says why."""
-
-
-def parse_placement(text: str, ids: Mapping[str, int], loose: set[int]) -> tuple[int, list[Placement]]:
-    """Parse a ``place_objects`` JSON request; returns (seq, placements). Raises :class:`PlacementError`.
-
-    Parameters
-    ----------
-    text: the JSON text. ids: obstacle id -> index. loose: indices of the loose obstacles.
-    """
-    try:
-        doc = json.loads(text)
-    except ValueError as exc:
-        raise PlacementError(f"not JSON: {exc}") from None
-    if not isinstance(doc, dict) or set(doc) - {"seq", "objects"} or "objects" not in doc:
-        raise PlacementError('expected {"seq": N, "objects": {ID: {"position": [x, y], "yaw": rad}}}')
-    seq = doc.get("seq", 0)
-    if not isinstance(seq, int) or isinstance(seq, bool):
-        raise PlacementError(f"seq: expected an integer, got {seq!r}")
-    objects = doc["objects"]
-    if not isinstance(objects, dict):
-        raise PlacementError("objects: expected a mapping from object id to {position, yaw}")
-    half = TABLE_SIZE[0] / 2
-    out = []
-    for oid, spec in objects.items():
-        if oid not in ids:
-            raise PlacementError(f"objects.{oid}: no such obstacle (known: {', '.join(sorted(ids))})")
-        if ids[oid] not in loose:
-            raise PlacementError(f"objects.{oid}: a static obstacle cannot be placed")
-        if not isinstance(spec, dict) or set(spec) - {"position", "yaw"} or "position" not in spec:
-            raise PlacementError(f'objects.{oid}: expected {{"position": [x, y], "yaw": rad}}')
-        pos = spec["position"]
-        yaw = spec.get("yaw", 0.0)
-        try:
-            xy = np.array(pos, float).reshape(-1)
-            yaw = float(yaw)
-        except (TypeError, ValueError):
-            raise PlacementError(f"objects.{oid}: position must be [x, y] and yaw a number") from None
-        if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not math.isfinite(yaw):
-            raise PlacementError(f"objects.{oid}.position: expected two finite numbers [x, y] in metres")
-        if np.any(np.abs(xy) > half):
-            raise PlacementError(f"objects.{oid}.position: {xy.tolist()} is off the table (|x|, |y| <= {half} m)")
-        out.append(Placement(ids[oid], xy, yaw))
-    return seq, out

@@ -1,7 +1,7 @@
 """The sweeping task's bodies in PyBullet: the brush on the tool, the pan, loose objects and their touches.
 
-:class:`SweepRig` belongs to a :class:`~.world.World` whose layout has a brush, fixtures or loose
-obstacles (:mod:`.sweep`). Every physics step it:
+:class:`SweepRig` is the world rig (:class:`wary.sim.rigs.WorldRig`) of a sweep scene's
+:class:`~wary.sim.world.World` (its layout from :mod:`.layout`). Every physics step it:
 
 * keeps the brush level: the brush is welded to the tool-tip link by a fixed constraint (so the
   push of the bristles reaches the arm's joints), whose frame follows the tip's orientation so that
@@ -16,7 +16,10 @@ import math
 from collections import Counter
 
 import numpy as np
-from wary.sim.sweep import PAN, Placement, in_pan, obstacle_id, pan_region
+from wary.controller.tasks.sweep.sim.layout import PAN, in_pan, pan_region
+from wary.controller.tasks.sweep.wire import Placement
+from wary.sim.layout import obstacle_id
+from wary.sim.rigs import WorldRig
 
 GRAVITY = 9.81  # m/s^2
 BRUSH_MAX_FORCE = 50.0  # N, the weld between the tool tip and the brush
@@ -27,8 +30,8 @@ def _yaw_quaternion(yaw: float) -> list[float]:
     return [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
 
 
-class SweepRig:
-    """The brush, the loose objects' weights and touch counters of a :class:`~.world.World`.
+class SweepRig(WorldRig):
+    """The brush, the loose objects' weights and touch counters of a :class:`~wary.sim.world.World`.
 
     Parameters
     ----------
@@ -42,8 +45,9 @@ class SweepRig:
         self.layout = layout
         self.brush: int | None = None
         self.constraint: int | None = None
-        if layout.brush is not None:
-            self._build_brush(layout.brush)
+        self.brush_spec = layout.extra
+        if self.brush_spec is not None:
+            self._build_brush(self.brush_spec)
         self.loose = [i for i, ob in enumerate(layout.obstacles) if ob.mass > 0]
         self.ids = [obstacle_id(ob.class_name, i) for i, ob in enumerate(layout.obstacles)]
         self.names: dict[int, str] = {world.arm: "arm"}
@@ -90,13 +94,13 @@ class SweepRig:
             (-np.asarray(spec.offset)).tolist(), childFrameOrientation=self._tip_orientation(), physicsClientId=cid)
         p.changeConstraint(self.constraint, maxForce=BRUSH_MAX_FORCE, physicsClientId=cid)
 
-    def reset_brush(self) -> None:
+    def reset(self) -> None:
         """Put the brush back under the tool tip at rest (after the arm's joints were teleported)."""
         if self.brush is None:
             return
         p, w = self._p, self.world
         tip = p.getLinkState(w.arm, w.tip_link, computeForwardKinematics=True, physicsClientId=self.cid)[4]
-        p.resetBasePositionAndOrientation(self.brush, (np.asarray(tip) + self.layout.brush.offset).tolist(),
+        p.resetBasePositionAndOrientation(self.brush, (np.asarray(tip) + self.brush_spec.offset).tolist(),
                                           [0, 0, 0, 1], physicsClientId=self.cid)
         p.resetBaseVelocity(self.brush, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
 
@@ -129,7 +133,7 @@ class SweepRig:
     # ------------------------------------------------------------------------------ placing and reports
 
     def place(self, seq: int, placements: list[Placement]) -> None:
-        """Put loose objects at rest on the table (see :mod:`.sweep`) and reset every touch counter."""
+        """Put loose objects at rest on the table (see :mod:`~wary.controller.tasks.sweep.wire`), reset the counters."""
         p, cid = self._p, self.cid
         for pl in placements:
             ob = self.layout.obstacles[pl.index]
@@ -153,12 +157,16 @@ class SweepRig:
         yaw = p.getEulerFromQuaternion(orn)[2]
         return np.array(pos), float(yaw), float(np.linalg.norm(vel))
 
+    def moving_bodies(self) -> list[int]:
+        """The brush and the loose objects (a ``--gui`` copy mirrors their poses)."""
+        return ([self.brush] if self.brush is not None else []) + [self.world.obstacle_bodies[i] for i in self.loose]
+
     def positions(self) -> np.ndarray:
         """Current positions (n, 3) m of every obstacle."""
         return np.array([self.pose(i)[0] for i in range(len(self.layout.obstacles))]).reshape(-1, 3)
 
     def report(self, sim_time: float) -> dict:
-        """The ``<arm>/sim/objects`` document (see :mod:`.sweep`)."""
+        """The ``<arm>/sim/objects`` document (see :mod:`wary.controller.tasks.sweep.wire`)."""
         objects = []
         for i in self.loose:
             ob = self.layout.obstacles[i]

@@ -1,0 +1,81 @@
+"""The simulator's diagnostics: its timing statistics and the JSON document on ``<arm>/sim/status``.
+
+``<arm>/sim/status`` is a std_msgs/String holding one JSON object, published at 1 Hz::
+
+    {"arm": "PSM1", "state": "ENABLED", "is_homed": true, "is_busy": false, "mode": "servo",
+     "fault": "", "received": {"servo_cp": 812, ...}, "dropped": {"servo_cp": 0, ...},
+     "ignored": {"servo_cp": 0, ...}, "clamped": 0, "sim_time": 12.3, "wall_time": 12.3,
+     "physics_steps": 12345,
+     "overruns": 0, "step_us_p50": 21.0, "step_us_p99": 48.2, "publish_us_p50": 80.1,
+     "publish_us_p99": 150.3, "publish_hz": 499.8, "contacts": {"cat_0": 0, ...}}
+
+``received``, ``dropped`` and ``ignored`` count per input topic (:mod:`wary.sim.inbox`; a
+rig's node extension adds its own topics). ``contacts`` counts, per obstacle (keyed by its
+detection id on ``scene/obstacles``), the physics steps in which the arm touched it.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+
+import numpy as np
+from wary.sim.arm import ArmBehaviour
+from wary.sim.inbox import Inbox
+
+
+class Timings:
+    """The last physics-step and publish durations (ns) and publish times (monotonic s)."""
+
+    def __init__(self) -> None:
+        self.step_ns: collections.deque[int] = collections.deque(maxlen=20000)
+        self.pub_ns: collections.deque[int] = collections.deque(maxlen=10000)
+        self.pub_times: collections.deque[float] = collections.deque(maxlen=4000)
+
+    def published(self, duration_ns: int) -> None:
+        """Record one publish of the joint messages that took ``duration_ns``, ending now."""
+        self.pub_times.append(time.monotonic())
+        self.pub_ns.append(duration_ns)
+
+    def publish_hz(self, now: float) -> float:
+        """The joint messages' rate over the last second (Hz; 0 with fewer than three)."""
+        recent = [t for t in self.pub_times if now - t <= 1.0]
+        if len(recent) > 2 and recent[-1] > recent[0]:
+            return (len(recent) - 1) / (recent[-1] - recent[0])
+        return 0.0
+
+    def percentiles_us(self) -> dict[str, float]:
+        """Median and 99th percentile of the step and publish durations, µs (0 before any)."""
+        steps = np.array(self.step_ns, dtype=float) / 1000.0
+        pubs = np.array(self.pub_ns, dtype=float) / 1000.0
+
+        def pct(a: np.ndarray, q: float) -> float:
+            return float(np.percentile(a, q)) if len(a) else 0.0
+
+        return {"step_us_p50": pct(steps, 50), "step_us_p99": pct(steps, 99),
+                "publish_us_p50": pct(pubs, 50), "publish_us_p99": pct(pubs, 99)}
+
+
+def status_document(arm_name: str, arm: ArmBehaviour, inbox: Inbox, timings: Timings, *, sim_time: float,
+                    wall_time: float, physics_steps: int, overruns: int, contacts: dict[str, int]) -> dict:
+    """The JSON object of ``<arm>/sim/status`` (see the module docstring); times s."""
+    s = arm.status()
+    return {
+        "arm": arm_name,
+        "state": s.state,
+        "is_homed": s.is_homed,
+        "is_busy": s.is_busy,
+        "mode": arm.mode,
+        "fault": arm.fault_reason,
+        "received": inbox.received.snapshot(),
+        "dropped": inbox.dropped.snapshot(),
+        "ignored": inbox.ignored.snapshot(),
+        "clamped": arm.clamped,
+        "sim_time": sim_time,
+        "wall_time": wall_time,
+        "physics_steps": physics_steps,
+        "overruns": overruns,
+        **timings.percentiles_us(),
+        "publish_hz": round(timings.publish_hz(time.monotonic()), 2),
+        "contacts": contacts,
+    }
