@@ -9,9 +9,10 @@
      "overruns": 0, "step_us_p50": 21.0, "step_us_p99": 48.2, "publish_us_p50": 80.1,
      "publish_us_p99": 150.3, "publish_hz": 499.8, "contacts": {"cat_0": 0, ...}}
 
-``received``, ``dropped`` and ``ignored`` count per input topic (:mod:`wary.sim.inbox`; a
-rig's node extension adds its own topics). ``contacts`` counts, per obstacle (keyed by its
-detection id on ``scene/obstacles``), the physics steps in which the arm touched it.
+``received``, ``dropped`` and ``ignored`` count per input topic (:mod:`wary.sim.inbox`; the
+registered simulator rigs add theirs, whatever the scene, :mod:`wary.sim.rigs`). ``contacts``
+counts, per obstacle (keyed by its detection id on ``scene/obstacles``), the physics steps in which
+the arm touched it.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ from wary.controller.wire.errors import DecodeError
 
 log = logging.getLogger("wary.sim")
 
-#: The arm's input topics (a rig's node extension may count more, :mod:`wary.sim.rigs`).
+#: The arm's input topics (the registered rigs add theirs, :func:`wary.sim.rigs.rig_input_topics`).
 INPUT_TOPICS = (keys.SERVO_CP, keys.MOVE_CP, keys.STATE_COMMAND)
 
 

@@ -9,9 +9,9 @@ physics at 1 kHz, ``measured_cp``/``measured_js``/``setpoint_cp`` at ``rate`` Hz
 diagnostics at 1 Hz.
 
 A scene whose section has a simulator rig (:mod:`.rigs`) gets the rig's node extension: its own
-publishers and subscribers (declared through a :class:`~.rigs.RigContext`), its input topics
-counted in the diagnostics, its messages published with ``scene/obstacles``, and ``scene/obstacles``
-carrying the obstacles where the rig says they are now.
+publishers and subscribers (declared through a :class:`~.rigs.RigContext`), its messages published
+with ``scene/obstacles``, and ``scene/obstacles`` carrying the obstacles where the rig says they
+are now. The diagnostics count the input topics of every registered rig, whatever the scene.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from wary.sim.inbox import INPUT_TOPICS, Inbox
 from wary.sim.layout import GeometryHook, default_obstacle_geometry, layout_scene, obstacle_id
 from wary.sim.loop import MAX_CATCHUP_STEPS, run_loop
 from wary.sim.publishers import Publishers
-from wary.sim.rigs import RIGS, NodeExtension, RigContext
+from wary.sim.rigs import RIGS, NodeExtension, RigContext, rig_input_topics
 from wary.sim.teleop import TELEOP_SPEED, KeyCodes, read_keys
 from wary.sim.world import TIME_STEP, World
 
@@ -84,7 +84,7 @@ class SimNode:
         self.arm = ArmBehaviour(q0, enabled=config.enabled, dt=TIME_STEP, hold_timeout=config.hold_timeout)
         self.frame_id = f"{config.arm}_base"
         self.extension = self._extension()
-        self.inbox = Inbox(self.frame_id, self.key, INPUT_TOPICS + self.extension.input_topics)
+        self.inbox = Inbox(self.frame_id, self.key, INPUT_TOPICS + rig_input_topics())
         self.timings = Timings()
         self._stop = threading.Event()
         self.physics_steps = 0

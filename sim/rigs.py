@@ -13,7 +13,7 @@ three hooks, each optional but the first:
   of loose objects, contact counters) and asked where the obstacles are now;
 * ``node(context) -> NodeExtension``: built by the simulator's node (:mod:`wary.sim.node`) for
   the task's own Zenoh keys: extra publishers and subscribers, the messages they carry, what to
-  do with them on the loop's thread.
+  do with them on the loop's thread (the subscribed topics are the rig's ``input_topics``).
 
 Rigs come from the entry-point group ``wary.sim_rigs`` (an installed task)::
 
@@ -67,12 +67,9 @@ class WorldRig:
 class NodeExtension:
     """A task's Zenoh endpoints on the simulator's node; the defaults do nothing.
 
-    ``input_topics`` are counted in the status document's ``received``/``dropped``/``ignored``.
     Subscriber callbacks run on Zenoh's threads: they decode and queue (under their own lock);
     :meth:`apply` acts on the queue on the loop's thread.
     """
-
-    input_topics: tuple[str, ...] = ()
 
     def open(self) -> None:
         """Declare the extension's publishers and subscribers (through its :class:`RigContext`)."""
@@ -113,12 +110,27 @@ class RigContext:
 
 @dataclass(frozen=True)
 class SimRig:
-    """A task's simulator hooks for scenes with the section ``name`` (see the module docstring)."""
+    """A task's simulator hooks for scenes with the section ``name`` (see the module docstring).
+
+    ``input_topics`` are the topics its node extension subscribes to. Every simulator counts the
+    input topics of every registered rig in its status document (``received``, ``dropped``,
+    ``ignored``), whatever its scene, so that the document's shape depends on the installation,
+    not on the scene (a monitor reads the same keys from every simulator).
+    """
 
     name: str
     layout: Callable[[Scene, np.ndarray, GeometryHook], SceneLayout]
     world: Callable[[World], WorldRig] | None = None
     node: Callable[[RigContext], NodeExtension] | None = None
+    input_topics: tuple[str, ...] = ()
+
+
+def rig_input_topics() -> tuple[str, ...]:
+    """The input topics of every registered rig, in the order of the rigs' names, each once."""
+    out: list[str] = []
+    for name in RIGS.names():
+        out += [t for t in RIGS.get(name).input_topics if t not in out]
+    return tuple(out)
 
 
 #: The process-wide registry of rigs, keyed by scene-section name.

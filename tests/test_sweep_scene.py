@@ -195,3 +195,31 @@ def test_wary_sweep_refuses_a_scene_without_a_sweep_section(capsys):
     assert str(scene) in err and "sweep" in err and "no sweep: section" in err
     assert main(["sweep", "--trials", "0"]) == 2
     assert "--trials" in capsys.readouterr().err
+
+
+def test_the_simulator_node_places_objects_and_reports_them():
+    """The sweep's node extension without a network: sim/place_objects in, sim/objects out, drops counted."""
+    from wary.controller.wire import codec
+    from wary.sim.node import SimConfig, SimNode
+
+    from tests.support.fake_session import FakeSession, Sample
+
+    session = FakeSession()
+    node = SimNode(SimConfig(scene=sweep_scene()), session=session)
+    try:
+        place = session.subs["PSM1/sim/place_objects"].callback
+        place(Sample(codec.encode_string(json.dumps({"seq": 5, "objects": {"crumb_0": {"position": [0.0, 0.03]}}}))))
+        place(Sample(codec.encode_string('{"objects": {"vase_1": {"position": [1.0, 0]}}}')))  # off the table
+        place(Sample(b"junk"))
+        node.process_inbox(0.0)  # places, then publishes scene/obstacles and sim/objects at once
+        doc = json.loads(codec.decode_string(session.sent["PSM1/sim/objects"][-1]))
+        assert doc["placement"] == 5 and {o["id"] for o in doc["objects"]} == {"crumb_0", "vase_1"}
+        crumb = {o["id"]: o for o in doc["objects"]}["crumb_0"]
+        np.testing.assert_allclose(crumb["position"][:2], [0.0, 0.03], atol=1e-3)
+        dets = codec.decode_detections(session.sent["scene/obstacles"][-1]).detections
+        np.testing.assert_allclose(dets[0].position, crumb["position"], atol=1e-5)
+        status = node.diagnostics()
+        assert status["received"]["sim/place_objects"] == 3 and status["dropped"]["sim/place_objects"] == 2
+    finally:
+        node.close()
+    assert "PSM1/sim/objects" in session.undeclared and "PSM1/sim/place_objects" in session.undeclared

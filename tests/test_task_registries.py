@@ -25,6 +25,7 @@ from wary.sim.layout import BoxBody, layout_scene, plain_layout
 from wary.sim.rigs import RIGS, NodeExtension, SimRig, WorldRig
 from wary.sim.world import World
 
+from tests.support.fake_session import FakeSession, Sample
 from tests.support.paths import ROOT
 
 TOY = "post"
@@ -83,8 +84,6 @@ class PostRig(WorldRig):
 class PostNode(NodeExtension):
     """Answers every ``post/ping`` (a JSON string) with the physics steps so far, on ``post/pong``."""
 
-    input_topics = ("post/ping",)
-
     def __init__(self, context):
         self.ctx = context
         self.pings: list[str] = []
@@ -111,7 +110,7 @@ class PostNode(NodeExtension):
 
 
 SECTION = SceneSection(TOY, PostSetup, _planar_only)
-RIG = SimRig(TOY, post_layout, PostRig, PostNode)
+RIG = SimRig(TOY, post_layout, PostRig, PostNode, ("post/ping",))
 
 
 @pytest.fixture
@@ -183,57 +182,20 @@ def test_an_unregistered_key_stays_an_unknown_key(tmp_path):
     assert info.value.field == "duration"
 
 
-class _FakePub:
-    def __init__(self, session, key):
-        self.session, self.key = session, key
-
-    def put(self, payload: bytes) -> None:
-        self.session.sent.setdefault(self.key, []).append(payload)
-
-    def undeclare(self) -> None:
-        self.session.undeclared.append(self.key)
-
-
-class _FakeSub(_FakePub):
-    def __init__(self, session, key, callback):
-        super().__init__(session, key)
-        self.callback = callback
-
-
-class _FakeSession:
-    """Enough of a Zenoh session for SimNode: records what is declared and put."""
-
-    def __init__(self):
-        self.sent: dict[str, list[bytes]] = {}
-        self.subs: dict[str, _FakeSub] = {}
-        self.undeclared: list[str] = []
-
-    def declare_publisher(self, key, **_kw):
-        return _FakePub(self, key)
-
-    def declare_subscriber(self, key, callback):
-        self.subs[key] = _FakeSub(self, key, callback)
-        return self.subs[key]
-
-
-class _Sample:
-    def __init__(self, payload: bytes):
-        self.payload = type("P", (), {"to_bytes": lambda _self: payload})()
-
-
 def test_a_toy_rig_extends_the_simulator_node(toy_task):
     from wary.sim.node import SimConfig, SimNode
 
-    session = _FakeSession()
+    session = FakeSession()
     node = SimNode(SimConfig(scene=toy_scene()), session=session)
     try:
         ext = node.extension
         assert isinstance(ext, PostNode) and "PSM1/post/ping" in session.subs
-        session.subs["PSM1/post/ping"].callback(_Sample(codec.encode_string('{"ask": "steps"}')))
-        session.subs["PSM1/post/ping"].callback(_Sample(b"junk"))
+        session.subs["PSM1/post/ping"].callback(Sample(codec.encode_string('{"ask": "steps"}')))
+        session.subs["PSM1/post/ping"].callback(Sample(b"junk"))
         diag = node.diagnostics()
         assert diag["received"]["post/ping"] == 2 and diag["dropped"]["post/ping"] == 1
-        assert list(diag["received"]) == ["servo_cp", "move_cp", "state_command", "post/ping"]
+        # every registered rig's input topics, in the order of the rigs' names
+        assert list(diag["received"]) == ["servo_cp", "move_cp", "state_command", "post/ping", "sim/place_objects"]
         node.process_inbox(0.0)  # the rig's apply() answered: the obstacles are published at once
         assert ext.published == 1 and len(session.sent["PSM1/post/pong"]) == 1
         dets = codec.decode_detections(session.sent["scene/obstacles"][-1]).detections
@@ -244,15 +206,22 @@ def test_a_toy_rig_extends_the_simulator_node(toy_task):
     assert {"PSM1/post/pong", "PSM1/post/ping", "PSM1/measured_cp"} <= set(session.undeclared)
 
 
-def test_a_plain_scene_has_no_extension():
+def test_a_plain_scene_has_no_extension_and_the_same_status_document():
     from wary.sim.node import SimConfig, SimNode
 
-    session = _FakeSession()
+    session = FakeSession()
     node = SimNode(SimConfig(scene=Scene(start=(0.0, 0.0), goal=(0.1, 0.0))), session=session)
     try:
         assert type(node.extension) is NodeExtension and node.world.rig is None
-        assert list(node.diagnostics()["received"]) == ["servo_cp", "move_cp", "state_command"]
         assert sorted(session.subs) == ["PSM1/move_cp", "PSM1/servo_cp", "PSM1/state_command"]
+        # the document's shape does not depend on the scene: the installed rigs' topics are counted
+        doc = node.diagnostics()
+        for counts in (doc["received"], doc["dropped"], doc["ignored"]):
+            assert counts == {"servo_cp": 0, "move_cp": 0, "state_command": 0, "sim/place_objects": 0}
+        assert list(doc) == ["arm", "state", "is_homed", "is_busy", "mode", "fault", "received", "dropped",
+                             "ignored", "clamped", "sim_time", "wall_time", "physics_steps", "overruns",
+                             "step_us_p50", "step_us_p99", "publish_us_p50", "publish_us_p99", "publish_hz",
+                             "contacts"]
     finally:
         node.close()
 

@@ -14,6 +14,7 @@ from wary.controller.tasks.sweep.scene import SWEEP
 from wary.controller.tasks.sweep.sim.layout import sweep_layout
 from wary.controller.tasks.sweep.sim.node import SweepNode
 from wary.controller.tasks.sweep.sim.rig import SweepRig
+from wary.controller.tasks.sweep.wire import SIM_PLACE_OBJECTS
 from wary.sim.rigs import SimRig
 
-RIG = SimRig(SWEEP, layout=sweep_layout, world=SweepRig, node=SweepNode)
+RIG = SimRig(SWEEP, layout=sweep_layout, world=SweepRig, node=SweepNode, input_topics=(SIM_PLACE_OBJECTS,))

@@ -26,8 +26,6 @@ log = logging.getLogger("wary.sim")
 class SweepNode(NodeExtension):
     """``sim/objects`` and ``sim/place_objects`` of a sweep scene; ``context``: the node's (:mod:`wary.sim.rigs`)."""
 
-    input_topics = (SIM_PLACE_OBJECTS,)
-
     def __init__(self, context: RigContext):
         self.ctx = context
         self.rig = context.world.rig
