@@ -263,3 +263,11 @@ def test_every_command_module_has_the_same_shape(name):
     assert "options.add_command(sub, " in inspect.getsource(module.add_parser)
     assert (module.__doc__ or "").startswith("``wary "), "the docstring starts with the command line"
     assert module.add_parser.__doc__ == f"Register ``wary {name}``."
+
+
+def test_a_command_description_prints_as_one_wrapped_paragraph():
+    text = sub_parser("sim").format_help()
+    description = text.split("\n\n")[1]
+    assert description.startswith("Run the simulated da Vinci PSM: PyBullet physics at 1 kHz, serving the same")
+    assert all(line and not line[0].isspace() for line in description.splitlines()), description
+    assert "{" not in description and '"""' not in description

@@ -1,7 +1,5 @@
 """The option groups that several ``wary`` commands share: one ``add_*`` helper per group.
 
-:func:`add_command` adds a sub-command itself (its summary, description and ``run``).
-
 ``add_*(parser, ...)`` adds a group to a sub-command's parser; ``*_from_args(args)`` turns the
 parsed values into what the library takes, validated, raising an
 :class:`~wary.controller.base.errors.InputError` that names the option. The defaults shown in the
@@ -16,6 +14,10 @@ only the standard library, so that building the parser stays cheap.
 * timeout:  ``--timeout``                             (move, goal, status);
 * target:   positional ``X Y Z``                      (move, goal);
 * client:   the arm and the network as an operator's client of the controller (move, goal, status).
+
+Besides: :func:`add_command` adds a sub-command itself (its summary, description and ``run``);
+:func:`from_args` and :func:`given` pass on only what the user gave, so that the library's
+defaults apply to the rest; :func:`check_positive` checks a number of one command's own options.
 """
 
 from __future__ import annotations
