@@ -175,6 +175,9 @@ def test_an_unregistered_key_stays_an_unknown_key(tmp_path):
     with pytest.raises(InputError, match="unknown key") as info:
         load_scene(path)
     assert info.value.field == TOY
+    path.write_text(json.dumps({"start": [0, 0], "goal": [0.1, 0], TOY: None}))
+    with pytest.raises(InputError, match="unknown key"):  # even when null
+        load_scene(path)
     # the scene's own errors come first, as pydantic lists fields before unknown keys
     path.write_text(json.dumps({"start": [0, 0], "goal": [0.1], "zzz": 1, "duration": -1}))
     with pytest.raises(InputError) as info:
@@ -236,8 +239,9 @@ def test_duplicate_registrations_are_errors(toy_task):
         register_section(SceneSection("sweep", PostSetup))
     with pytest.raises(RegistryError, match="duplicate simulator rig 'sweep'"):
         RIGS.register(SimRig("sweep", post_layout))
-    with pytest.raises(RegistryError, match="a scene's own key cannot be a section"):
-        register_section(SceneSection("walls", PostSetup))
+    for taken in ("walls", "dim", "section"):  # a field, a property, a method of the scene
+        with pytest.raises(RegistryError, match="a scene's own key cannot be a section"):
+            register_section(SceneSection(taken, PostSetup))
     with pytest.raises(RegistryError, match="plain word"):
         register_section(SceneSection("my.task", PostSetup))
 

@@ -100,12 +100,14 @@ class Scene(BaseModel):
             errors += exc.errors()
         sections, unknown = {}, []
         for key, value in data.items():
-            if key in cls.model_fields or value is None:  # a null section is an absent one, as with a field
+            if key in cls.model_fields:
                 continue
             section = SECTIONS.find(key) if isinstance(key, str) else None
             if section is None:
                 unknown.append({"type": "extra_forbidden", "loc": (key,), "msg": "Extra inputs are not permitted",
                                 "input": value})
+                continue
+            if value is None:  # a null section is an absent one, as with an optional field
                 continue
             try:
                 sections[key] = section.model.model_validate(value)
@@ -132,7 +134,8 @@ class Scene(BaseModel):
         return len(self.start)
 
 
-SCENE_KEYS.update(Scene.model_fields)
+# a section named like a field, a method or a property (``dim``, ``section``) would be shadowed by it
+SCENE_KEYS.update(Scene.model_fields, (name for name in dir(Scene) if not name.startswith("_")))
 
 
 def _relocated(error: dict) -> InitErrorDetails:

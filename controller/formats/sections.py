@@ -47,8 +47,8 @@ class SceneSection:
     check: Callable[[BaseModel, BaseModel], None] | None = None  # (the Scene, the section's value)
 
 
-#: The scene's own keys, which no section may take (:mod:`wary.controller.formats.scene` fills it; this
-#: module does not import the scene, which imports it).
+#: The scene's own keys and attributes, which no section may take (:mod:`wary.controller.formats.scene`
+#: fills it; this module does not import the scene, which imports it).
 SCENE_KEYS: set[str] = set()
 
 
