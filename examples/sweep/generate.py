@@ -72,7 +72,7 @@ def main() -> None:
         "sweep": {"table_below_plane": 0.020, "brush": {"depth": 0.010, "width": 0.030},
                   "pan": {"mouth": [0.13, 0.0], "depth": 0.05, "width": 0.06}},
     }
-    header = "# The sweeping task (written by examples/sweep/generate.py; see wary/controller/sweep_scene.py)\n"
+    header = "# The sweeping task (written by examples/sweep/generate.py; see controller/tasks/sweep/scene.py)\n"
     (ROOT / "scene.yaml").write_text(header + yaml.safe_dump(scene, sort_keys=False, default_flow_style=None))
     print(f"wrote {len(list(demos.glob('*.yaml')))} demonstrations to {demos} and {ROOT / 'scene.yaml'}")
 

@@ -1,4 +1,4 @@
-# The sweeping task (written by examples/sweep/generate.py; see wary/controller/sweep_scene.py)
+# The sweeping task (written by examples/sweep/generate.py; see controller/tasks/sweep/scene.py)
 start: [0.0, 0.0]
 goal: [0.142, 0.0]
 duration: 4.0
