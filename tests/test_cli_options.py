@@ -196,7 +196,7 @@ def test_run_help_quotes_service_settings_and_leaves_them_to_it(tmp_path):
     s = ServiceSettings()
     p = sub_parser("run")
     for field in ("rate", "servo_lag", "max_servo_lag", "filter_time", "stale_after", "goal_tolerance",
-                  "collision_window", "obstacles_key", "arm"):
+                  "collision_window", "obstacles_key", "arm", "plan_rate"):
         value = getattr(s, field)
         shown = f"{value:g}" if isinstance(value, float) else str(value)
         assert f"default {shown}" in help_of(p, FLAGS[field]), field

@@ -18,7 +18,7 @@ stamp = st.floats(0, 2e9, allow_nan=False)
 
 @st.composite
 def valid_payloads(draw) -> bytes:
-    kind = draw(st.integers(0, 5))
+    kind = draw(st.integers(0, 6))
     if kind == 0:
         return codec.encode_pose_stamped(codec.PoseStamped(draw(vec3), [0, 0, 0, 1], draw(stamp), draw(text)))
     if kind == 1:
@@ -39,6 +39,10 @@ def valid_payloads(draw) -> bytes:
             for _ in range(draw(st.integers(0, 3)))
         )
         return codec.encode_detections(codec.DetectionArray(dets, draw(stamp), draw(text)))
+    if kind == 6:
+        n = draw(st.integers(0, 4))
+        return codec.encode_path(codec.TimedPath([draw(vec3) for _ in range(n)], [draw(stamp) for _ in range(n)],
+                                                 stamp=draw(stamp), frame_id=draw(text)))
     return codec.encode_string(draw(text))
 
 

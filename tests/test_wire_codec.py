@@ -112,6 +112,7 @@ VALID = [
         codec.DetectionArray((codec.Detection("cat", [1, 2, 3], [1, 1, 1]),), 5.0)
     ),
     codec.encode_string("hello"),
+    codec.encode_path(codec.TimedPath([[1, 2, 3], [4, 5, 6]], [6.0, 6.02], stamp=6.0, frame_id="PSM1_base")),
 ]
 
 

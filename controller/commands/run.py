@@ -11,7 +11,7 @@ from wary.controller.commands.stop_signals import on_stop_signals
 # defaults; the ones the help quotes are checked against it by the tests (tests/test_cli_options.py).
 FLAGS = {f: "--" + f.replace("_", "-") for f in (
     "arm", "namespace", "rate", "horizon", "max_iter", "plane_origin", "servo_lag", "adapt_lag", "max_servo_lag",
-    "filter_time", "stale_after", "goal_tolerance", "obstacles_key", "collision_window")}
+    "filter_time", "stale_after", "goal_tolerance", "obstacles_key", "collision_window", "plan_rate")}
 
 
 def add_parser(sub) -> None:
@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
         Listen to <arm>/measured_cp, <arm>/operating_state, scene/obstacles and controller/goal; on a goal,
         stream <arm>/servo_cp at --rate so that the arm reaches it keeping each obstacle class's learned
         distance; publish controller/status (JSON) on change and at 10 Hz. Stops streaming (the arm holds) at
-        the goal, on a stale or disabled arm, and while the planned path collides.
+        the goal, on a stale or disabled arm, and while the planned path collides. While moving it publishes
+        its plan on controller/plan and each motion's nominal on controller/nominal (nav_msgs/Path).
         """)
     p.add_argument("--model", required=True, metavar="MODEL_DIR", help="model directory (wary learn)")
     options.add_arm_options(p, serves=True)
@@ -43,6 +44,8 @@ def add_parser(sub) -> None:
     p.add_argument("--obstacles-key", metavar="KEY", help="perception key (default scene/obstacles)")
     p.add_argument("--collision-window", type=float, metavar="S",
                    help="a planned contact this soon is a protective stop, s (default 0.2; >= H dt: the whole horizon)")
+    p.add_argument("--plan-rate", type=float, metavar="HZ",
+                   help="controller/plan messages per second while moving (default 20; 0: no plan or nominal)")
     p.add_argument("--realtime", action="store_true",
                    help="run with real-time priority (SCHED_FIFO; needs root or CAP_SYS_NICE)")
     options.add_duration_option(p, "exit by itself after S seconds")

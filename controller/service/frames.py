@@ -47,6 +47,16 @@ class TaskFrame:
         return np.array([x[0] + self.plane_origin[0], x[1] + self.plane_origin[1],
                          self.plane_origin[2] if z is None else z])
 
+    def points_to_base(self, X: np.ndarray, z: float | None = None) -> np.ndarray:
+        """Task points (n, d) m -> base points (n, 3) m; for 2-D, ``z`` (m) overrides the plane's height."""
+        X = np.asarray(X, float).reshape(-1, self.dim)
+        if self.dim == 3:
+            return X.copy()
+        out = np.empty((X.shape[0], 3))
+        out[:, :2] = X + self.plane_origin[:2]
+        out[:, 2] = self.plane_origin[2] if z is None else z
+        return out
+
     def off_plane(self, p: np.ndarray) -> float:
         """Distance (m) of a base point (3,) from the task plane (0 for a 3-D task)."""
         if self.dim == 3:

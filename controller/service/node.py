@@ -4,7 +4,9 @@ Subscribes to ``<arm>/measured_cp``, ``<arm>/operating_state``, ``scene/obstacle
 ``obstacles_key``) and ``controller/goal``; the callbacks only store the newest sample
 (:mod:`.inbox`). Publishes ``<arm>/servo_cp`` (priority REAL_TIME, express, congestion control
 DROP) and ``controller/status`` (std_msgs/String with one JSON object, on every change and at
-``status_rate``).
+``status_rate``), and, after the ticks that are due, ``controller/plan`` and ``controller/nominal``
+(nav_msgs/Path, priority DATA_LOW, congestion control DROP: they never hold up the loop;
+:mod:`.plan_wire`).
 
 **The loop** runs on the main thread. A tick is driven by the arrival of a new ``measured_cp``
 (the loop waits on an event set by the callback: it sleeps, never spins), at most one per half
@@ -40,6 +42,7 @@ from wary.controller.service.control import Controller
 from wary.controller.service.figures import LoopFigures
 from wary.controller.service.inbox import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FreshnessOptions, Inbox
 from wary.controller.service.model_watch import ModelWatcher, load_consistently
+from wary.controller.service.plan_wire import PlanOutbox
 from wary.controller.service.settings import ServiceSettings
 from wary.controller.wire import codec, keys
 
@@ -84,6 +87,9 @@ class ServiceNode:
         }
         self.servo_key = self._key(keys.SERVO_CP)
         self.status_key = keys.key(None, keys.CONTROLLER_STATUS, namespace=settings.namespace)
+        self.plan_key = keys.key(None, keys.CONTROLLER_PLAN, namespace=settings.namespace)
+        self.nominal_key = keys.key(None, keys.CONTROLLER_NOMINAL, namespace=settings.namespace)
+        self.plans = PlanOutbox(self.frame_id, settings.plan_rate)
         self.inbox = Inbox(self.frame_id, self.keys, FreshnessOptions(late_after=settings.stale_after))
         self._stop = threading.Event()
         self._status_seq = 0
@@ -92,6 +98,8 @@ class ServiceNode:
         self._subs: list = []
         self._servo = None
         self._status_pub = None
+        self._plan_pub = self._nominal_pub = None
+        self._plan_failed = False
         t = time.perf_counter()
         codec.typestore()
         self.controller.warm_up()
@@ -117,6 +125,10 @@ class ServiceNode:
         self._servo = s.declare_publisher(self.servo_key, priority=zenoh.Priority.REAL_TIME, express=True,
                                           congestion_control=zenoh.CongestionControl.DROP)
         self._status_pub = s.declare_publisher(self.status_key)
+        if self.plans.enabled:
+            low = {"priority": zenoh.Priority.DATA_LOW, "congestion_control": zenoh.CongestionControl.DROP}
+            self._plan_pub = s.declare_publisher(self.plan_key, **low)
+            self._nominal_pub = s.declare_publisher(self.nominal_key, **low)
         handlers = {MEASURED_CP: self.inbox.on_measured_cp, OPERATING_STATE: self.inbox.on_operating_state,
                     OBSTACLES: self.inbox.on_obstacles, GOAL: self.inbox.on_goal}
         self._subs = [s.declare_subscriber(self.keys[t], h) for t, h in handlers.items()]
@@ -234,13 +246,31 @@ class ServiceNode:
             ctl.fault(f"{type(exc).__name__}: {exc}")
             cmd = None
         if cmd is not None:
-            self._servo.put(codec.encode_pose_stamped(
-                codec.PoseStamped(cmd.position, cmd.orientation, time.time(), self.frame_id)))
+            stamp = time.time()
+            self._servo.put(codec.encode_pose_stamped(codec.PoseStamped(cmd.position, cmd.orientation, stamp,
+                                                                        self.frame_id)))
             fig.sent(time.monotonic(), now, inp.pose.arrival if driven else None)
+            if self._plan_pub is not None:
+                self._send_plans(now, stamp)
         else:
             fig.stream_ended()
         fig.tick(driven)
         return driven, consumed
+
+    def _send_plans(self, now: float, stamp: float) -> None:
+        """``controller/nominal`` of a motion that just started and ``controller/plan`` when due (after the
+        setpoint went out, so that they never delay it)."""
+        try:
+            nominal = self.plans.nominal(self.controller, stamp)
+            if nominal is not None:
+                self._nominal_pub.put(codec.encode_path(nominal))
+            plan = self.plans.plan(self.controller, now, stamp)
+            if plan is not None:
+                self._plan_pub.put(codec.encode_path(plan))
+        except Exception:  # what the controller is doing matters more than showing it
+            if not self._plan_failed:
+                log.exception("publishing the plan failed (said once)")
+            self._plan_failed = True
 
     def close(self) -> None:
         """Undeclare everything, stop the planner and watcher threads, close the session (if this node opened it)."""
@@ -252,13 +282,13 @@ class ServiceNode:
             except Exception:
                 pass
         self._subs = []
-        for pub in (self._servo, self._status_pub):
+        for pub in (self._servo, self._status_pub, self._plan_pub, self._nominal_pub):
             if pub is not None:
                 try:
                     pub.undeclare()
                 except Exception:
                     pass
-        self._servo = self._status_pub = None
+        self._servo = self._status_pub = self._plan_pub = self._nominal_pub = None
         if self._owns_session and self._session is not None:
             try:
                 self._session.close()

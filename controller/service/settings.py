@@ -37,6 +37,8 @@ class ServiceSettings(BaseModel):
         the horizon (``H dt``) checks the whole horizon.
     obstacles_key: the perception key (Detection3DArray), ``scene/obstacles`` by default.
     status_rate: ``controller/status`` publications per second (besides one on every change).
+    plan_rate: ``controller/plan`` publications per second while a motion streams (0: no plan, and no
+        ``controller/nominal``, is published).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -60,6 +62,7 @@ class ServiceSettings(BaseModel):
     collision_window: float = Field(0.2, gt=0.0)
     obstacles_key: str = "scene/obstacles"
     status_rate: float = Field(10.0, gt=0.0, le=1000.0)
+    plan_rate: float = Field(20.0, ge=0.0, le=500.0)
 
     @field_validator("plane_origin")
     @classmethod

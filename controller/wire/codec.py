@@ -5,7 +5,9 @@ header (``00 01 00 00``: CDR, little endian). Messages in and out are small froz
 holding numpy arrays; units are SI (m, rad, s) and orientations are quaternions ``(x, y, z, w)``.
 
 Serialisation uses the ``rosbags`` type system (ROS 2 Humble definitions), with the
-``crtk_msgs`` and ``vision_msgs`` types registered from the ``.msg`` files in ``msg/``.
+``crtk_msgs`` and ``vision_msgs`` types registered from the ``.msg`` files in ``msg/``; only
+``nav_msgs/msg/Path`` (the controller's plan, sent from its control loop) is written by numpy
+directly, byte for byte as rosbags writes it.
 
 Every ``decode_*`` raises :class:`~wary.controller.wire.errors.DecodeError` on malformed bytes
 and nothing else. Trailing bytes after a complete message are ignored, as DDS readers do
@@ -15,6 +17,7 @@ and nothing else. Trailing bytes after a complete message are ignored, as DDS re
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -32,6 +35,7 @@ OPERATING_STATE = "crtk_msgs/msg/OperatingState"
 STRING_STAMPED = "crtk_msgs/msg/StringStamped"
 DETECTION3D_ARRAY = "vision_msgs/msg/Detection3DArray"
 STRING = "std_msgs/msg/String"
+NAV_PATH = "nav_msgs/msg/Path"
 
 #: The ``.msg`` files shipped in ``msg/<package>/<Type>.msg``, registered in this order.
 EXTRA_TYPES: tuple[str, ...] = (
@@ -150,6 +154,37 @@ class DetectionArray:
         object.__setattr__(self, "detections", tuple(self.detections))
 
 
+@dataclass(frozen=True, slots=True)
+class TimedPath:
+    """A path of timed poses in one frame (``nav_msgs/msg/Path``): the controller's plan or nominal.
+
+    ``positions`` (n, 3) m; ``stamps`` (n,) s, the time of each pose (its header stamp);
+    ``orientations`` (n, 4) quaternions xyzw (identity when not given); ``stamp`` the path's own
+    header stamp, s; ``frame_id`` the frame of the path and of every pose.
+    """
+
+    positions: np.ndarray
+    stamps: np.ndarray
+    orientations: np.ndarray | None = None
+    stamp: float = 0.0
+    frame_id: str = ""
+
+    def __post_init__(self) -> None:
+        pos = np.array(self.positions, dtype=float).reshape(-1, 3)
+        stamps = np.array(self.stamps, dtype=float).reshape(-1)
+        if stamps.shape[0] != pos.shape[0]:
+            raise ValueError(f"stamps: expected {pos.shape[0]} values, got {stamps.shape[0]}")
+        if self.orientations is None:
+            quat = np.tile(np.array(_IDENTITY_Q), (pos.shape[0], 1))
+        else:
+            quat = np.array(self.orientations, dtype=float).reshape(-1, 4)
+            if quat.shape[0] != pos.shape[0]:
+                raise ValueError(f"orientations: expected {pos.shape[0]} rows, got {quat.shape[0]}")
+        for attr, arr in (("positions", pos), ("stamps", stamps), ("orientations", quat)):
+            arr.setflags(write=False)
+            object.__setattr__(self, attr, arr)
+
+
 # --------------------------------------------------------------------------------------------
 # type store
 # --------------------------------------------------------------------------------------------
@@ -193,6 +228,18 @@ def seconds_to_stamp(t: float) -> tuple[int, int]:
         sec, nsec = sec + 1, nsec - 1_000_000_000
     sec = max(-(2**31), min(_INT32_MAX, sec))
     return int(sec), int(nsec)
+
+
+def seconds_to_stamps(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`seconds_to_stamp` of every time in ``t`` (n,) s: ``(sec, nanosec)`` as int64 arrays (n,)."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(t)):
+        raise ValueError("stamps: expected finite times")
+    sec = np.floor(t)
+    nsec = np.round((t - sec) * 1e9)
+    carry = nsec >= 1e9
+    sec = np.clip(sec + carry, -(2**31), _INT32_MAX).astype(np.int64)
+    return sec, (nsec - 1e9 * carry).astype(np.int64)
 
 
 def stamp_to_seconds(sec: int, nanosec: int) -> float:
@@ -437,3 +484,64 @@ def encode_string(text: str) -> bytes:
 def decode_string(data: bytes) -> str:
     """Parse a ``std_msgs/msg/String`` into its text."""
     return _deserialize(data, STRING).data
+
+
+# --------------------------------------------------------------------------------------------
+# nav_msgs/msg/Path
+# --------------------------------------------------------------------------------------------
+
+
+@cache
+def _pose_record(frame_len: int) -> np.dtype:
+    """The CDR layout of a PoseStamped whose frame id takes ``frame_len`` bytes (with its NUL), 8-aligned."""
+    head = 12 + frame_len  # sec, nanosec, string length, the string
+    pose_at = head + (-head) % 8  # the pose's float64 values are 8-aligned
+    return np.dtype({"names": ["sec", "nsec", "len", "frame", "pose"],
+                     "formats": ["<i4", "<u4", "<u4", f"S{frame_len}", ("<f8", (7,))],
+                     "offsets": [0, 4, 8, 12, pose_at], "itemsize": pose_at + 56})
+
+
+def _pose_records(sec: np.ndarray, nsec: np.ndarray, frame: bytes, values: np.ndarray) -> bytes:
+    """Consecutive CDR PoseStamped records, the first starting at an offset that is a multiple of 8."""
+    rec = np.zeros(len(values), _pose_record(len(frame)))
+    rec["sec"], rec["nsec"], rec["len"], rec["frame"], rec["pose"] = sec, nsec, len(frame), frame, values
+    return rec.tobytes()
+
+
+def encode_path(msg: TimedPath) -> bytes:
+    """Serialise a :class:`TimedPath` as ``nav_msgs/msg/Path``; every pose gets the path's ``frame_id``.
+
+    Written with numpy rather than through rosbags (byte for byte the same, ``tests/test_wire_codec.py``):
+    the controller publishes a plan from its 500 Hz loop, and rosbags takes about 0.5 ms for 31 poses.
+    """
+    frame = msg.frame_id.encode("utf-8") + b"\x00"
+    sec, nsec = seconds_to_stamps(np.concatenate([[msg.stamp], msg.stamps]))
+    body = bytearray(struct.pack("<iII", sec[0], nsec[0], len(frame)))
+    body += frame
+    body += bytes(-len(body) % 4)
+    n = msg.positions.shape[0]
+    body += struct.pack("<I", n)
+    values = np.concatenate([msg.positions, msg.orientations], axis=1)
+    sec, nsec = sec[1:], nsec[1:]
+    if n and len(body) % 8:  # the first pose starts 4 bytes off the 8-byte grid: its own padding
+        head = len(body) + 12 + len(frame)
+        body += struct.pack("<iII", sec[0], nsec[0], len(frame)) + frame + bytes(-head % 8)
+        body += values[0].astype("<f8").tobytes()
+        sec, nsec, values = sec[1:], nsec[1:], values[1:]
+    body += _pose_records(sec, nsec, frame, values)
+    return CDR_LE_HEADER + bytes(body)
+
+
+def decode_path(data: bytes) -> TimedPath:
+    """Parse a ``nav_msgs/msg/Path``; non-finite poses are a :class:`DecodeError`.
+
+    The path's ``frame_id`` is its header's; the poses' own frame ids are not checked (ROS allows
+    them to differ; wary writes the path's frame in every one).
+    """
+    ros = _deserialize(data, NAV_PATH)
+    n = len(ros.poses)
+    pos = _finite([_point(p.pose.position) for p in ros.poses], "poses[].pose.position", NAV_PATH)
+    quat = _finite([_quat(p.pose.orientation) for p in ros.poses], "poses[].pose.orientation", NAV_PATH)
+    stamps = [_stamp_of(p.header, NAV_PATH) for p in ros.poses]
+    return TimedPath(pos.reshape(n, 3), np.array(stamps, float), quat.reshape(n, 4), _stamp_of(ros.header, NAV_PATH),
+                     ros.header.frame_id)

@@ -29,6 +29,9 @@ MOVE_CP = "move_cp"
 SCENE_OBSTACLES = "scene/obstacles"
 CONTROLLER_GOAL = "controller/goal"
 CONTROLLER_STATUS = "controller/status"
+#: The controller's plan (nav_msgs/Path, 20 Hz while moving) and the motion's nominal (once per goal).
+CONTROLLER_PLAN = "controller/plan"
+CONTROLLER_NOMINAL = "controller/nominal"
 #: Simulator diagnostics (std_msgs/String, one JSON object): not a dVRK topic. A task's simulator
 #: rig names its own keys (:mod:`wary.sim.rigs`).
 SIM_STATUS = "sim/status"

@@ -18,6 +18,7 @@ DECODERS = (
     codec.decode_string_stamped,
     codec.decode_detections,
     codec.decode_string,
+    codec.decode_path,
 )
 
 
