@@ -20,7 +20,9 @@ def test_bridge_allow_lists_match_the_contract():
     published = {"/" + keys.key("PSM1", t) for t in arm_out} | {
         "/" + keys.key(None, keys.SCENE_OBSTACLES)
     }
-    subscribed = {"/" + keys.key("PSM1", t) for t in arm_in}
+    subscribed = {"/" + keys.key("PSM1", t) for t in arm_in} | {
+        "/" + keys.key(None, t) for t in (keys.CONTROLLER_PLAN, keys.CONTROLLER_NOMINAL, keys.CONTROLLER_STATUS)
+    }  # the controller's plan, nominal and status reach ROS 2 (ros2 topic echo /controller/plan)
     assert set(allow["publishers"]) == published
     assert set(allow["subscribers"]) == subscribed
     assert json.loads(config.get_json("mode")) == "router"

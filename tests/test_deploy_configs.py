@@ -52,11 +52,13 @@ def test_only_the_controller_may_servo_and_only_an_operator_may_command(name):
     servo = keys.key("PSM1", keys.SERVO_CP)
     command = keys.key("PSM1", keys.STATE_COMMAND)
     goal = keys.key(None, keys.CONTROLLER_GOAL)
+    plan = keys.key(None, keys.CONTROLLER_PLAN), keys.key(None, keys.CONTROLLER_NOMINAL)
     subjects = [s["id"] for s in acl["subjects"]]
     for subject in subjects:
         allowed = puts_allowed(acl, subject)
         assert "**" not in allowed and not any("*" in k for k in allowed), (subject, allowed)
         assert (servo in allowed) == (subject == "controller"), subject
+        assert all((k in allowed) == (subject == "controller") for k in plan), subject
         assert (command in allowed) == (subject == "operator"), subject
         assert (goal in allowed) == (subject == "operator"), subject
     arm = puts_allowed(acl, "arm")
