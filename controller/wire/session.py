@@ -8,6 +8,11 @@ Rules (shared by every ``wary`` command that talks to the network):
 * When an endpoint is given explicitly, multicast scouting is turned off, so that only the named
   peers are reached (tests and labs with several setups on one network do not cross-talk).
   With no endpoint and no file, Zenoh's defaults apply: peer mode, multicast discovery.
+* The secret files a configuration names (TLS private keys, the usrpwd ``dictionary_file``, a
+  pubkey private key) must exist and be readable by their owner only (no group or other
+  permission bits), and a ``dictionary_file`` must hold at least one ``user:password`` line
+  (an empty one turns Zenoh's password check off): otherwise an InputError names the file and
+  the fix, before any session opens (:func:`check_secret_files`).
 """
 
 from __future__ import annotations
@@ -17,6 +22,66 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from wary.controller.base.errors import InputError
+
+#: Configuration paths of files that hold secrets.
+SECRET_FILES: tuple[str, ...] = (
+    "transport/link/tls/listen_private_key",
+    "transport/link/tls/connect_private_key",
+    "transport/auth/usrpwd/dictionary_file",
+    "transport/auth/pubkey/private_key_file",
+)
+PASSWORD_FILE = "transport/auth/usrpwd/dictionary_file"
+
+
+def check_secret_file(path: str | Path, where: str) -> Path:
+    """``path`` if it is a file that only its owner may read or write, else an InputError naming it.
+
+    ``where`` says what names the file (a configuration path), for the message.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"not found ({where})", file=path)
+    mode = path.stat().st_mode & 0o777
+    if mode & 0o077:
+        raise InputError(
+            f"group or others may read or write this secret (mode {mode:04o}, {where}); it must be readable "
+            f"by its service only: chmod 0600 {path} (and chown it to the service's user)", file=path,
+        )
+    return path
+
+
+def check_password_file(path: str | Path) -> Path:
+    """A usrpwd dictionary: owner-only (:func:`check_secret_file`) and at least one ``user:password`` line."""
+    path = check_secret_file(path, PASSWORD_FILE)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the password file ({exc})", file=path) from None
+    users = 0
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        user, sep, password = line.partition(":")
+        if not (sep and user.strip() and password):
+            raise InputError("expected 'user:password'", file=path, field=f"line {number}")
+        users += 1
+    if users == 0:
+        raise InputError(
+            "holds no 'user:password' line: with an empty dictionary Zenoh accepts clients without a password; "
+            "add one line per identity (sim, controller, operator, ...)", file=path,
+        )
+    return path
+
+
+def check_secret_files(config) -> None:
+    """Check every secret file ``config`` (a ``zenoh.Config``) names; relative paths are from the working directory."""
+    for where in SECRET_FILES:
+        value = json.loads(config.get_json(where))
+        if isinstance(value, str) and value:
+            if where == PASSWORD_FILE:
+                check_password_file(value)
+            else:
+                check_secret_file(value, where)
 
 
 def zenoh_config(
@@ -58,6 +123,7 @@ def zenoh_config(
             config.insert_json5("scouting/multicast/enabled", "false")
     except Exception as exc:
         raise InputError(f"invalid Zenoh endpoint ({exc})", field="--connect/--listen") from None
+    check_secret_files(config)
     return config
 
 
