@@ -23,7 +23,7 @@ from wary.controller.base.registry import Registry, RegistryError
 
 # Sub-command modules in wary.controller.commands, in the order `wary --help` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
-    "learn", "plan", "plot", "classes", "sim", "record", "run", "move", "goal", "status", "demo",
+    "learn", "plan", "plot", "classes", "sim", "record", "run", "move", "goal", "status", "view", "demo",
     "router", "certs",
 )
 #: The tasks' commands (`wary --help` lists them after this built-in one, the built-in task).
