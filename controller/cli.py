@@ -23,15 +23,17 @@ from wary.controller.base.registry import Registry, RegistryError
 
 # Sub-command modules in wary.controller.commands, in the order `wary --help` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
-    "learn", "plan", "plot", "classes", "sim", "record", "run", "move", "goal", "status", "view", "demo",
-    "router", "certs",
+    "learn", "plan", "plot", "classes", "sim", "record", "import_bags", "run", "move", "goal", "status", "view",
+    "demo", "router", "certs",
 )
+#: The sub-command of a module whose name differs (``import`` is a Python keyword).
+COMMAND_NAMES: dict[str, str] = {"import_bags": "import"}
 #: The tasks' commands (`wary --help` lists them after this built-in one, the built-in task).
 TASK_COMMANDS_AFTER = "demo"
 
 
 def _not_built_in(command) -> None:
-    if command.name in COMMAND_MODULES:
+    if command.name in {COMMAND_NAMES.get(m, m) for m in COMMAND_MODULES}:
         raise RegistryError(f"command {command.name!r} is a built-in command of wary")
     if not callable(getattr(command, "add_parser", None)):
         raise RegistryError(f"command {command.name!r} has no add_parser(subparsers)")

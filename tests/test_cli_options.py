@@ -13,7 +13,7 @@ import sys
 
 import pytest
 from wary.controller.base.errors import InputError
-from wary.controller.cli import COMMAND_MODULES, build_parser, main
+from wary.controller.cli import COMMAND_MODULES, COMMAND_NAMES, build_parser, main
 from wary.controller.commands import options
 
 
@@ -262,7 +262,7 @@ def test_every_command_module_has_the_same_shape(name):
     assert list(inspect.signature(module.run).parameters) == ["args"]
     assert "options.add_command(sub, " in inspect.getsource(module.add_parser)
     assert (module.__doc__ or "").startswith("``wary "), "the docstring starts with the command line"
-    assert module.add_parser.__doc__ == f"Register ``wary {name}``."
+    assert module.add_parser.__doc__ == f"Register ``wary {COMMAND_NAMES.get(name, name)}``."
 
 
 def test_a_command_description_prints_as_one_wrapped_paragraph():
