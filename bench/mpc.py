@@ -62,7 +62,7 @@ def closed_loop(solver, steps: int):
         cost += float(a @ weights.Ra @ a) + stage_cost(s, 1, rp, rv, weights.Q, weights.Qv, obstacles.kind,
                                                        obstacles.weight, obstacles.precision, obstacles.margin,
                                                        obstacles.anchors, obstacles.quad_g, obstacles.quad_H,
-                                                       False, *work)
+                                                       obstacles.fade, False, *work)
     return np.array(times) * 1e3, np.array(iters), cost
 
 

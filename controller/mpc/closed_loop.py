@@ -4,6 +4,11 @@ At each step k the MPC plans over the reference window k..k+H, the first action 
 double integrator, and the plan is shifted to warm-start the next step. With static point
 features the whole loop is compiled (:func:`run_static`), and can also propagate the
 sensitivities of the executed trajectory to the reward parameters for inverse optimal control.
+
+Both loops weight the obstacle terms by the arrival fade of the nominal
+(:func:`wary.controller.problem.arrival.obstacle_fade`, unless given another), so that the goal is
+the loop's equilibrium once the nominal has ended; given an :class:`~wary.controller.problem.arrival.ArrivalTest`
+they stop as soon as the tool is at the goal and at rest, or has settled elsewhere.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from numba import njit
 from wary.controller.mpc.ilqr import ilqr_solve
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
 from wary.controller.mpc.sensitivity import plan_sensitivity
+from wary.controller.problem.arrival import ArrivalTest, fade_window, obstacle_fade
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.weights import Weights
@@ -30,6 +36,9 @@ class Trajectory:
     t: (N+1,) s. X: (N+1, 2d) states [p, v]. U: (N, d) applied accelerations, m/s^2.
     iterations: (N,) solver iterations per step.
     S: (N+1, 2d, P) sensitivities dX/dtheta, or None.
+    outcome: with an arrival test, how the loop ended: ``arrived`` (at the goal, at rest; the last
+        state is the first such), ``settled`` (at rest short of it), ``timeout`` (neither within
+        the steps allowed); ``""`` without one.
     """
 
     t: np.ndarray
@@ -37,6 +46,7 @@ class Trajectory:
     U: np.ndarray
     iterations: np.ndarray
     S: np.ndarray | None = None
+    outcome: str = ""
 
     @property
     def p(self) -> np.ndarray:
@@ -45,10 +55,31 @@ class Trajectory:
 
 
 # nogil: IOC runs one closed loop per demonstration on several threads at once.
+OUTCOMES = ("timeout", "arrived", "settled")
+
+
 @njit(cache=True, nogil=True)
-def _run_static(s0, ref_p, ref_v, n_steps, H, dt, acc, vel, lower, upper, Q, Qv, Ra, kind,
+def _arrival(X, k, d, goal, tol, speed, after, rest_steps, rest):
+    """Outcome code after state X[k] (0 going on, 1 arrived, 2 settled short) and the updated rest count."""
+    if tol < 0.0 or k < after:
+        return 0, 0
+    e = 0.0
+    v = 0.0
+    for i in range(d):
+        e += (X[k, i] - goal[i]) ** 2
+        v += X[k, d + i] ** 2
+    if v > speed * speed:
+        return 0, 0
+    if e <= tol * tol:
+        return 1, rest
+    rest += 1
+    return (2 if rest >= rest_steps else 0), rest
+
+
+@njit(cache=True, nogil=True)
+def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upper, Q, Qv, Ra, kind,
                 weight, prec, margin, positions, max_iter, tol, want_sens, dQ, dW, dP,
-                X_out, U_out, S_out, iters_out):
+                goal, stop_tol, stop_speed, stop_after, rest_steps, X_out, U_out, S_out, iters_out):
     d = ref_p.shape[1]
     n = 2 * d
     n_ref = ref_p.shape[0]
@@ -63,6 +94,7 @@ def _run_static(s0, ref_p, ref_v, n_steps, H, dt, acc, vel, lower, upper, Q, Qv,
     qH = np.zeros((H + 1, n_obs, d, d))
     rp = np.empty((H + 1, d))
     rv = np.empty((H + 1, d))
+    fw = np.empty(H + 1)
     Uw = np.zeros((H, d))
     X = np.zeros((H + 1, n))
     U = np.zeros((H, d))
@@ -72,20 +104,22 @@ def _run_static(s0, ref_p, ref_v, n_steps, H, dt, acc, vel, lower, upper, Q, Qv,
     k0 = np.zeros((d, n_par))
     X_out[0] = s0
     S_out[0] = 0.0
+    rest = 0
     for k in range(n_steps):
         for h in range(H + 1):
             j = min(k + h, n_ref - 1)
+            fw[h] = ref_fade[j]
             for i in range(d):
                 rp[h, i] = ref_p[j, i]
                 rv[h, i] = ref_v[j, i] if k + h < n_ref - 1 else 0.0
         _, it = ilqr_solve(X_out[k], Uw, dt, acc, vel, lower, upper, rp, rv, Q, Qv, Ra, kind,
-                           weight, prec, margin, anchors, qg, qH, max_iter, tol, X, U, K, kff)
+                           weight, prec, margin, anchors, qg, qH, fw, max_iter, tol, X, U, K, kff)
         iters_out[k] = it
         U_out[k] = U[0]
         X_out[k + 1] = X[1]
         if want_sens:
             plan_sensitivity(X, U, dt, acc, vel, lower, upper, rp, Q, Qv, Ra, kind, weight, prec,
-                             margin, anchors, dQ, dW, dP, K0, k0)
+                             margin, anchors, fw, dQ, dW, dP, K0, k0)
             # s_{k+1} = A s_k + B u_0(s_k, theta)
             for p in range(n_par):
                 for i in range(d):
@@ -97,6 +131,23 @@ def _run_static(s0, ref_p, ref_v, n_steps, H, dt, acc, vel, lower, upper, Q, Qv,
         for h in range(H - 1):
             Uw[h] = U[h + 1]
         Uw[H - 1] = U[H - 1]
+        code, rest = _arrival(X_out, k + 1, d, goal, stop_tol, stop_speed, stop_after, rest_steps, rest)
+        if code > 0:
+            return k + 1, code
+    return n_steps, 0
+
+
+def _fade(ref_p: np.ndarray, fade: np.ndarray | None) -> np.ndarray:
+    n = ref_p.shape[0]
+    return obstacle_fade(ref_p) if fade is None else np.ascontiguousarray(fade, float).reshape(n)
+
+
+def _arrival_args(until: ArrivalTest | None, d: int, dt: float) -> tuple:
+    """(goal, tolerance, speed, first step, rest steps) for the compiled test; tolerance -1: no test."""
+    if until is None:
+        return np.zeros(d), -1.0, 0.0, 0, 1
+    return (np.asarray(until.goal, float).reshape(d), float(until.tolerance), float(until.speed),
+            int(np.ceil(until.after / dt - 1e-9)), max(1, round(until.settle / dt)))
 
 
 def run_static(
@@ -117,6 +168,8 @@ def run_static(
     max_iter: int = 10,
     tol: float = 1e-6,
     param_derivs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    fade: np.ndarray | None = None,
+    until: ArrivalTest | None = None,
 ) -> Trajectory:
     """Run the compiled closed loop for ``n_steps`` against static point-feature obstacles.
 
@@ -126,6 +179,9 @@ def run_static(
     kind, weight, margin: (n,) obstacle terms; precision: (n, d, d); positions: (n, d), m.
     param_derivs: optional (dQ (d, d, P), dW (n, P), dP (n, d, d, P)); when given, the
         trajectory carries ``S`` = dX/dtheta (N+1, 2d, P).
+    fade: (K+1,) weight of the obstacle terms at each nominal sample; default the arrival fade
+        :func:`~wary.controller.problem.arrival.obstacle_fade` of ``ref_p``.
+    until: stop at arrival or settling (the trajectory is then shorter than ``n_steps``).
     """
     d = limits.dim
     n_obs = len(kind)
@@ -138,15 +194,18 @@ def run_static(
     U = np.zeros((n_steps, d))
     S = np.zeros((n_steps + 1, 2 * d, n_par))
     iters = np.zeros(n_steps, np.int64)
-    _run_static(
-        np.asarray(s0, float), np.ascontiguousarray(ref_p, float), np.ascontiguousarray(ref_v, float),
+    ref_p = np.ascontiguousarray(ref_p, float)
+    done, code = _run_static(
+        np.asarray(s0, float), ref_p, np.ascontiguousarray(ref_v, float), _fade(ref_p, fade),
         int(n_steps), int(horizon), float(dt), limits.acc, limits.vel, limits.lower, limits.upper,
         weights.Q, weights.Qv, weights.Ra, np.asarray(kind, np.int64), np.asarray(weight, float),
         np.ascontiguousarray(precision, float).reshape(n_obs, d, d), np.asarray(margin, float),
         np.ascontiguousarray(positions, float).reshape(n_obs, d), int(max_iter), float(tol),
-        param_derivs is not None, dQ, dW, dP, X, U, S, iters,
+        param_derivs is not None, dQ, dW, dP, *_arrival_args(until, d, float(dt)), X, U, S, iters,
     )
-    return Trajectory(np.arange(n_steps + 1) * dt, X, U, iters, S if param_derivs is not None else None)
+    n = done + 1
+    return Trajectory(np.arange(n) * dt, X[:n], U[:done], iters[:done], S[:n] if param_derivs is not None else None,
+                      "" if until is None else OUTCOMES[code])
 
 
 def run(
@@ -156,11 +215,15 @@ def run(
     n_steps: int,
     controller: RecedingHorizon,
     obstacles_at: Callable[[int, np.ndarray | None], ObstacleSet],
+    *,
+    fade: np.ndarray | None = None,
+    until: ArrivalTest | None = None,
 ) -> Trajectory:
     """Run any solver in closed loop; ``obstacles_at(k, previous_plan_X)`` gives each step's terms.
 
     This is the general path (shaped obstacles linearised once per step, moving obstacles, the
-    L-BFGS reference); for static point features it matches :func:`run_static` step for step.
+    L-BFGS reference); for static point features it matches :func:`run_static` step for step,
+    ``fade`` and ``until`` included.
     """
     H = controller.solver.horizon
     d = controller.limits.dim
@@ -169,13 +232,22 @@ def run(
     U = np.zeros((n_steps, d))
     iters = np.zeros(n_steps, np.int64)
     X[0] = s0
+    ref_fade = _fade(np.asarray(ref_p, float), fade)
+    goal, stop_tol, stop_speed, stop_after, rest_steps = _arrival_args(until, d, float(dt))
     controller.reset()
     plan = None
+    done, code, rest = n_steps, 0, 0
     for k in range(n_steps):
         rp, rv = reference_window(ref_p, ref_v, k, H)
-        sol = controller.step(X[k], rp, rv, obstacles_at(k, plan))
+        sol = controller.step(X[k], rp, rv, obstacles_at(k, plan).faded(fade_window(ref_fade, k, H)))
         plan = sol.X
         U[k] = sol.U[0]
         X[k + 1] = sol.X[1]
         iters[k] = sol.iterations
-    return Trajectory(np.arange(n_steps + 1) * dt, X, U, iters)
+        code, rest = _arrival(X, k + 1, d, goal, stop_tol, stop_speed, stop_after, rest_steps, rest)
+        if code > 0:
+            done = k + 1
+            break
+    n = done + 1
+    return Trajectory(np.arange(n) * dt, X[:n], U[:done], iters[:done], None,
+                      "" if until is None else OUTCOMES[code])

@@ -143,11 +143,12 @@ def step_state(s, a, dt, out):
 
 
 @njit(cache=True)
-def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH,
+def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
                derivs, lx, lxx, f, g, Hs):
     """State cost at horizon step ``h``; with ``derivs`` fills gradient lx (2d,) and PSD lxx (2d, 2d).
 
-    ``f``, ``g`` (d,) and ``Hs`` (d, d) are work buffers.
+    Every obstacle term is weighted by ``fade[h]`` (the arrival fade, (H+1,)). ``f``, ``g`` (d,) and
+    ``Hs`` (d, d) are work buffers.
     """
     d = ref_p.shape[1]
     c = 0.0
@@ -167,18 +168,21 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
                 lxx[i, j] = 2.0 * Q[i, j]
                 lxx[d + i, d + j] = 2.0 * Qv[i, j]
     n_obs = kind.shape[0]
+    a = fade[h]
+    if a <= 0.0:
+        n_obs = 0  # faded out: the tracking terms alone
     for o in range(n_obs):
         for i in range(d):
             f[i] = s[i] - anchors[h, o, i]
             g[i] = 0.0
             for j in range(d):
                 Hs[i, j] = 0.0
-        c += obstacle_term_h(kind[o], weight[o], prec[o], margin[o], f, qg[h, o], qH[h, o], g, Hs, derivs)
+        c += a * obstacle_term_h(kind[o], weight[o], prec[o], margin[o], f, qg[h, o], qH[h, o], g, Hs, derivs)
         if derivs:
             for i in range(d):
-                lx[i] += g[i]
+                lx[i] += a * g[i]
                 for j in range(d):
-                    lxx[i, j] += Hs[i, j]
+                    lxx[i, j] += a * Hs[i, j]
     if derivs and n_obs > 0 and not _is_pd(lxx, d, Hs):
         # The exact position Hessian (tracking plus obstacle curvature) converges fastest where it
         # is positive definite; where an obstacle's negative curvature wins, fall back to the
@@ -195,7 +199,7 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
             obstacle_term_h(kind[o], weight[o], prec[o], margin[o], f, qg[h, o], qH[h, o], g, Hs, False)
             for i in range(d):
                 for j in range(d):
-                    lxx[i, j] += Hs[i, j]
+                    lxx[i, j] += a * Hs[i, j]
     return c
 
 
@@ -229,7 +233,7 @@ def cholesky_into(M, m, L, rel_tol):
 
 @njit(cache=True)
 def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
-            ref_p, ref_v, Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH,
+            ref_p, ref_v, Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade,
             X_out, U_out, use_feedback, work_d, work_dd):
     """Clamped rollout ``a_h = clamp(Uref_h + alpha k_h + K_h (s_h - Xref_h))``; returns its cost.
 
@@ -260,7 +264,7 @@ def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
                 J += U_out[h, i] * Ra[i, j] * U_out[h, j]
         step_state(s, U_out[h], dt, X_out[h + 1])
         J += stage_cost(X_out[h + 1], h + 1, ref_p, ref_v, Q, Qv, kind, weight, prec, margin,
-                        anchors, qg, qH, False, work_d[4], work_dd, f, g, work_dd)
+                        anchors, qg, qH, fade, False, work_d[4], work_dd, f, g, work_dd)
     return J
 
 
@@ -486,7 +490,7 @@ def value_linear(Qx, Qu, Qux, Quu, K, k, Vx):
 
 @njit(cache=True)
 def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
-                  kind, weight, prec, margin, anchors, qg, qH, mu, K, kff, work):
+                  kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work):
     """Riccati recursion with a box QP per stage; fills K (H, d, 2d) and kff (H, d).
 
     Returns (ok, dV1, dV2): ok is False if a stage Hessian is not positive definite.
@@ -517,13 +521,13 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     f = work[0]
     g = work[1]
     Hs = np.empty((d, d))
-    stage_cost(X[H], H, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH,
+    stage_cost(X[H], H, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
                True, Vx, Vxx, f, g, Hs)
     dV1 = 0.0
     dV2 = 0.0
     for h in range(H - 1, -1, -1):
         if h > 0:
-            stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH,
+            stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
                        True, lx, lxx, f, g, Hs)
         else:
             lx[:] = 0.0
@@ -568,8 +572,9 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
 
 @njit(cache=True)
 def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
-               kind, weight, prec, margin, anchors, qg, qH, max_iter, tol, X, U, K, kff):
-    """Solve the MPC from state ``s0`` (2d,) with warm start ``U0`` (H, d).
+               kind, weight, prec, margin, anchors, qg, qH, fade, max_iter, tol, X, U, K, kff):
+    """Solve the MPC from state ``s0`` (2d,) with warm start ``U0`` (H, d); ``fade`` (H+1,) weights
+    the obstacle terms at each step.
 
     Writes the plan into X (H+1, 2d) and U (H, d), the last feedback gains into K (H, d, 2d) and
     feed-forward terms into kff (H, d). Returns (cost, iterations).
@@ -581,14 +586,14 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     work_dd = np.zeros((d, d))
     X[:, :] = 0.0
     J = rollout(s0, K, kff, X, U0, 0.0, dt, acc, vel, lower, upper, ref_p, ref_v,
-                Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, X, U, False, work, work_dd)
+                Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, X, U, False, work, work_dd)
     mu = 0.0
     failures = 0
     it = 0
     while it < max_iter:
         it += 1
         ok, dV1, dV2 = backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
-                                     kind, weight, prec, margin, anchors, qg, qH, mu, K, kff, work)
+                                     kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work)
         if not ok:
             mu = max(mu * 10.0, 1e-6)
             continue
@@ -599,7 +604,7 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
         Jn = J
         for _ls in range(8):
             Jn = rollout(s0, K, kff, X, U, alpha, dt, acc, vel, lower, upper, ref_p, ref_v,
-                         Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, Xn, Un, True,
+                         Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, Xn, Un, True,
                          work, work_dd)
             expected = -(alpha * dV1 + alpha * alpha * dV2)
             if Jn < J and (J - Jn) >= 1e-4 * expected:

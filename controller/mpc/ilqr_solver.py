@@ -49,7 +49,7 @@ class ILQRSolver:
             np.ascontiguousarray(ref_p, float), np.ascontiguousarray(ref_v, float),
             weights.Q, weights.Qv, weights.Ra,
             obstacles.kind, obstacles.weight, obstacles.precision, obstacles.margin,
-            obstacles.anchors, obstacles.quad_g, obstacles.quad_H,
+            obstacles.anchors, obstacles.quad_g, obstacles.quad_H, obstacles.fade,
             self.max_iter, self.tol, X, U, K, kff,
         )
         return Solution(X, U, float(cost), int(iters))

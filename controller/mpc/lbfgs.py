@@ -24,7 +24,7 @@ from wary.controller.problem.weights import Weights
 
 @njit(cache=True)
 def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, Qv, Ra,
-                        kind, weight, prec, margin, anchors, qg, qH):
+                        kind, weight, prec, margin, anchors, qg, qH, fade):
     """Open-loop cost of ``U`` plus ``rho`` times squared limit violations, and its exact gradient."""
     d = ref_p.shape[1]
     H = Uflat.shape[0] // d
@@ -47,7 +47,7 @@ def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, 
     grad = np.empty((H, d))
     lam = np.zeros(n)
     for h in range(H, 0, -1):
-        J += stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH,
+        J += stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
                         True, lx, lxx, f, g, Hs)
         for i in range(d):
             p = X[h, i]
@@ -111,7 +111,7 @@ class LBFGSSolver:
         args = (s0, self.dt, limits.vel, limits.lower, limits.upper, self.penalty, ref_p, ref_v,
                 weights.Q, weights.Qv, weights.Ra, obstacles.kind, obstacles.weight,
                 obstacles.precision, obstacles.margin, obstacles.anchors, obstacles.quad_g,
-                obstacles.quad_H)
+                obstacles.quad_H, obstacles.fade)
         bounds = [(-a, a) for _ in range(H) for a in limits.acc]
         x0 = np.clip(np.asarray(U0, float).reshape(-1), -np.tile(limits.acc, H), np.tile(limits.acc, H))
         res = minimize(penalised_cost_grad, x0, args=args, jac=True, method="L-BFGS-B", bounds=bounds,
@@ -124,5 +124,5 @@ class LBFGSSolver:
                        self.dt, limits.acc, limits.vel, limits.lower, limits.upper, ref_p, ref_v,
                        weights.Q, weights.Qv, weights.Ra, obstacles.kind, obstacles.weight,
                        obstacles.precision, obstacles.margin, obstacles.anchors, obstacles.quad_g,
-                       obstacles.quad_H, X, U, False, work, np.zeros((d, d)))
+                       obstacles.quad_H, obstacles.fade, X, U, False, work, np.zeros((d, d)))
         return Solution(X, U, float(cost), int(res.nit))

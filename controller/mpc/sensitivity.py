@@ -28,8 +28,11 @@ from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, gaussian
 
 
 @njit(cache=True)
-def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, dQ, dW, dP, lxx, lxt):
-    """Exact state Hessian lxx (2d, 2d) and parameter derivative of the gradient lxt (2d, P) at step h."""
+def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, fade, dQ, dW, dP, lxx, lxt):
+    """Exact state Hessian lxx (2d, 2d) and parameter derivative of the gradient lxt (2d, P) at step h.
+
+    Obstacle terms are weighted by ``fade[h]``, as in the solver's stage cost.
+    """
     d = ref_p.shape[1]
     n_par = dQ.shape[2]
     lxx[:, :] = 0.0
@@ -50,7 +53,9 @@ def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, dQ, dW,
     gt = np.zeros((d, n_par))
     dummy = np.zeros(d)
     dummy2 = np.zeros((d, d))
-    for o in range(kind.shape[0]):
+    a = fade[h]
+    n_obs = kind.shape[0] if a > 0.0 else 0
+    for o in range(n_obs):
         for i in range(d):
             f[i] = s[i] - anchors[h, o, i]
         g[:] = 0.0
@@ -65,14 +70,14 @@ def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, dQ, dW,
                     gt[i, p] = g[i] * dW[o, p] / weight[o]
         for i in range(d):
             for j in range(d):
-                lxx[i, j] += Hs[i, j]
+                lxx[i, j] += a * Hs[i, j]
             for p in range(n_par):
-                lxt[i, p] += gt[i, p]
+                lxt[i, p] += a * gt[i, p]
 
 
 @njit(cache=True)
 def plan_sensitivity(X, U, dt, acc, vel, lower, upper, ref_p, Q, Qv, Ra, kind, weight, prec,
-                     margin, anchors, dQ, dW, dP, K0, k0):
+                     margin, anchors, fade, dQ, dW, dP, K0, k0):
     """Fill ``K0`` (d, 2d) = du_0/ds_0 and ``k0`` (d, P) = du_0/dtheta for the plan X (H+1, 2d), U (H, d).
 
     Components at an active bound are held fixed (their derivative is taken as zero). Where the
@@ -101,10 +106,10 @@ def plan_sensitivity(X, U, dt, acc, vel, lower, upper, ref_p, Q, Qv, Ra, kind, w
     jlb = np.zeros((d, 2))
     jub = np.zeros((d, 2))
     VA = np.empty((n, n))
-    stage_exact(X[H], H, ref_p, Q, Qv, kind, weight, prec, margin, anchors, dQ, dW, dP, Vxx, Vxt)
+    stage_exact(X[H], H, ref_p, Q, Qv, kind, weight, prec, margin, anchors, fade, dQ, dW, dP, Vxx, Vxt)
     for h in range(H - 1, -1, -1):
         if h > 0:
-            stage_exact(X[h], h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, dQ, dW, dP, lxx, lxt)
+            stage_exact(X[h], h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, fade, dQ, dW, dP, lxx, lxt)
         else:
             lxx[:, :] = 0.0
             lxt[:, :] = 0.0

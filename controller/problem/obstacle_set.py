@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from wary.controller.base.checks import check_array
 
 
 @dataclass
@@ -20,6 +21,8 @@ class ObstacleSet:
     anchors: (H+1, n, d) anchor point of each obstacle at each horizon step, m; the feature is
         ``x - anchor``.
     quad_g, quad_H: (H+1, n, d), (H+1, n, d, d) quadratic models for KIND_QUADRATIC terms.
+    fade: (H+1,) the weight of every obstacle term at each horizon step, in [0, 1] (default all 1;
+        the arrival fade of :mod:`wary.controller.problem.arrival`).
     """
 
     kind: np.ndarray
@@ -29,6 +32,7 @@ class ObstacleSet:
     anchors: np.ndarray
     quad_g: np.ndarray = field(default=None)  # type: ignore[assignment]
     quad_H: np.ndarray = field(default=None)  # type: ignore[assignment]
+    fade: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self):
         steps, n, d = self.anchors.shape
@@ -36,6 +40,14 @@ class ObstacleSet:
             self.quad_g = np.zeros((steps, n, d))
         if self.quad_H is None:
             self.quad_H = np.zeros((steps, n, d, d))
+        if self.fade is None:
+            self.fade = np.ones(steps)
+        else:
+            self.fade = check_array("fade", self.fade, (steps,))
+
+    def faded(self, fade: np.ndarray) -> ObstacleSet:
+        """The same terms weighted by ``fade`` (H+1,) at each horizon step (the arrays are shared, not copied)."""
+        return replace(self, fade=fade)
 
     @property
     def count(self) -> int:
