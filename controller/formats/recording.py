@@ -41,9 +41,11 @@ def thin(t: np.ndarray, x: np.ndarray, rate: float | None) -> tuple[np.ndarray, 
     if rate is None or len(t) < 3:
         return t, x
     period = 1.0 / rate
+    # wall-clock stamps (~1.7e9 s) carry ~0.2 us of rounding: a tolerance of 1e-9 s would skip a sample
+    slack = 1e-3 * period
     keep = [0]
     for i in range(1, len(t) - 1):
-        if t[i] - t[keep[-1]] >= period - 1e-9:
+        if t[i] - t[keep[-1]] >= period - slack:
             keep.append(i)
     if t[-1] - t[keep[-1]] < period / 2 and len(keep) > 1:
         keep[-1] = len(t) - 1
