@@ -193,16 +193,61 @@ def test_a_stalled_loop_restarts_from_rest_and_a_blocked_arm_is_a_tracking_error
     assert loop.ctl.state == STOPPED and "tracking error" in loop.ctl.reason
 
 
-def test_an_obstacle_near_the_goal_settles_short_of_it_with_the_reason(planar_model_dir):
+def near_goal(loop, goal, offset, label="cat"):
+    return Detection(label, loop.frame.to_base(goal + np.asarray(offset)), np.full(3, 0.01), id=f"{label}_0")
+
+
+def test_an_obstacle_near_the_goal_no_longer_holds_the_tool_short_of_it(planar_model_dir):
+    # 45 mm from the goal: outside the cat's keep-out (15 mm sphere + 10 mm margin + 4 mm tip) and
+    # at about the distance its class keeps; before the arrival fade this settled short ("settled ...")
     loop = Loop(planar_model_dir, [0.0, 0.0])
     goal = np.array([0.15, 0.1])
-    near = Detection("cat", loop.frame.to_base(goal + np.array([0.0, 0.045])), np.full(3, 0.01), id="cat_0")
-    loop.set_detections([near])
+    loop.set_detections([near_goal(loop, goal, [0.0, 0.045])])
     loop.send_goal(goal)
     loop.run(8.0, loop.until_state(HOLDING, STOPPED))
-    assert loop.ctl.state == STOPPED and loop.ctl.reason.startswith("settled "), loop.ctl.reason
-    assert "mm from the goal" in loop.ctl.reason
-    assert loop.ctl.motion is None and loop.ctl.stream is None  # no longer streaming
+    assert loop.ctl.state == HOLDING, loop.ctl.reason
+    assert np.linalg.norm(loop.path[-1] - goal) <= loop.ctl.settings.goal_tolerance
+    assert loop.ctl.status()["time_to_goal_s"] is not None
+
+
+def test_a_goal_inside_an_obstacles_reach_is_reached_and_said(planar_model_dir):
+    loop = Loop(planar_model_dir, [0.0, 0.0])
+    goal = np.array([0.15, 0.1])
+    loop.set_detections([near_goal(loop, goal, [0.0, 0.035])])
+    loop.send_goal(goal)
+    loop.run(0.1)
+    claims = loop.ctl.status()["goal_within_reach"]
+    assert loop.ctl.state == MOVING and len(claims) == 1, (loop.ctl.state, loop.ctl.reason)
+    assert claims[0]["class"] == "cat" and claims[0]["distance_m"] == pytest.approx(0.035, abs=1e-6)
+    assert claims[0]["kept_m"] > 0.035  # the cat keeps about 41 mm
+    loop.run(8.0, loop.until_state(HOLDING, STOPPED))
+    assert loop.ctl.state == HOLDING, loop.ctl.reason
+    assert np.linalg.norm(loop.path[-1] - goal) <= loop.ctl.settings.goal_tolerance
+    assert loop.ctl.status()["goal_within_reach"] == claims  # still shown after the arrival
+
+
+def test_a_goal_inside_an_obstacles_keep_out_is_rejected_up_front(planar_model_dir):
+    loop = Loop(planar_model_dir, [0.0, 0.0])
+    goal = np.array([0.15, 0.1])
+    loop.set_detections([near_goal(loop, goal, [0.0, 0.02])])
+    loop.send_goal(goal)
+    loop.run(0.05)
+    assert loop.ctl.state == STOPPED and loop.ctl.reason.startswith("goal rejected: the goal is inside the keep-out")
+    assert "'cat'" in loop.ctl.reason and loop.ctl.counts["rejected"] == 1
+    assert not loop.commands
+
+
+def test_an_obstacle_moving_onto_the_goal_stops_the_motion_with_the_reason(planar_model_dir):
+    loop = Loop(planar_model_dir, [0.0, 0.0])
+    goal = np.array([0.15, 0.1])
+    loop.set_detections([near_goal(loop, goal, [0.0, 0.08])])
+    loop.send_goal(goal)
+    loop.run(1.0)
+    assert loop.ctl.state == MOVING and loop.commands
+    loop.set_detections([near_goal(loop, goal, [0.0, 0.01])])
+    loop.run(0.05)
+    assert loop.ctl.state == STOPPED and loop.ctl.reason.startswith("goal claimed: the goal is inside the keep-out")
+    assert loop.ctl.motion is None and loop.ctl.stream is None
 
 
 def test_a_threaded_planner_keeps_ticks_short_and_the_latest_goal_wins(planar_model_dir):

@@ -8,10 +8,12 @@ progress (:mod:`.motion`), the goal checks (:mod:`.goals`), the per-tick pipelin
 
 **On a goal** (``controller/goal``, 3-D in ``PSM1_base``) the controller checks the arm (fresh,
 ENABLED, homed, not busy), the goal and the tool (inside the model's workspace; for a planar model,
-both within ``plane_tolerance`` of the plane), then rolls the nominal skill out from the current
-position to the goal (on the planner, :mod:`.planner`: in the node a worker thread, so the loop keeps
-ticking; the motion starts on the first tick after the rollout is ready; a new goal while moving
-keeps the stream going and switches nominal then). Its duration is the model's demonstrated
+both within ``plane_tolerance`` of the plane; the goal outside every obstacle's keep-out,
+:func:`~.goals.obstacle_problem`), then rolls the nominal skill out from the current position to
+the goal (on the planner, :mod:`.planner`: in the node a worker thread, so the loop keeps ticking;
+the motion starts on the first tick after the rollout is ready; a new goal while moving keeps the
+stream going and switches nominal then; obstacles whose reach covers the goal are said then,
+:func:`~.goals.reach_claims`). Its duration is the model's demonstrated
 duration scaled by distance (:func:`~.goals.nominal_duration`), at least ``min_duration``. The
 obstacle terms are oriented along that nominal (learned classes give their covariance in the path
 frame).
@@ -45,7 +47,14 @@ import logging
 import numpy as np
 from wary.controller.model.types import Model
 from wary.controller.service.frames import TaskFrame
-from wary.controller.service.goals import fmt_mm, goal_problem, nominal_duration, tool_problem
+from wary.controller.service.goals import (
+    fmt_mm,
+    goal_problem,
+    nominal_duration,
+    obstacle_problem,
+    reach_claims,
+    tool_problem,
+)
 from wary.controller.service.inputs import ArmSample, ClockJumpEvent, Inputs, arm_problem
 from wary.controller.service.lag import LagTracker
 from wary.controller.service.model_swap import ModelRuntime, ModelSwap
@@ -257,7 +266,8 @@ class Controller:
         self.goal_base = g3
         self.goal_task = goal = rt.frame.to_task(g3)
         machine.new_goal()
-        why = goal_problem(rt.frame, rt.limits, g3, st) or self.arm_problem
+        why = goal_problem(rt.frame, rt.limits, g3, st) or obstacle_problem(rt.tracker, goal, rt.weights.Q) \
+            or self.arm_problem
         if not why:
             # a goal while streaming starts from the last command; else from the measured position
             stream = machine.stream
@@ -287,5 +297,5 @@ class Controller:
             self.machine.fault(f"nominal rollout failed: {type(nominal).__name__}: {nominal}")
             return
         self.tracker.orient(nominal.x)
-        self.machine.start(nominal)
+        self.machine.start(nominal, reach_claims(self.tracker, pg.goal, self.runtime.weights.Q))
         log.info("goal %s: nominal %.2f s from %s", fmt_mm(pg.goal), pg.duration, fmt_mm(pg.start))

@@ -2,17 +2,22 @@
 
 A goal (``controller/goal``, 3-D in ``PSM1_base``) is accepted when the goal and the tool are inside
 the model's workspace and, for a planar model, both within ``plane_tolerance`` of the plane
-(:func:`goal_problem`, :func:`tool_problem`; the arm's own state is :func:`.inputs.arm_problem`).
-Its nominal duration is the model's demonstrated duration scaled by distance
-(:func:`nominal_duration`).
+(:func:`goal_problem`, :func:`tool_problem`; the arm's own state is :func:`.inputs.arm_problem`),
+and the goal is outside every obstacle's keep-out (:func:`obstacle_problem`; a goal there could
+only end in a protective stop short of it). A goal inside an obstacle's reach is accepted and
+said (:func:`reach_claims`, :mod:`wary.controller.obstacles.claims`): the arrival fade
+(:mod:`wary.controller.problem.arrival`) takes the tool there. Its nominal duration is the
+model's demonstrated duration scaled by distance (:func:`nominal_duration`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from wary.controller.model.types import Model
+from wary.controller.obstacles.claims import GoalClaim, goal_claims, refusal
 from wary.controller.problem.limits import Limits
 from wary.controller.service.frames import TaskFrame
+from wary.controller.service.perception import ObstacleTracker
 from wary.controller.service.settings import ServiceSettings
 
 WORKSPACE_SLACK = 0.001  # m: the tool may start this far outside the workspace box
@@ -84,3 +89,19 @@ def tool_problem(frame: TaskFrame, limits: Limits, tool_base: np.ndarray, start:
     if not limits.contains(start, WORKSPACE_SLACK):
         return _outside("the tool", start, limits)
     return ""
+
+
+def obstacle_problem(tracker: ObstacleTracker, goal: np.ndarray, Q: np.ndarray) -> str:
+    """Why the goal (d,) m cannot be reached because of an obstacle ("" if it can): inside a keep-out.
+
+    ``tracker``: the obstacles now; ``Q`` (d, d) the tracking weight, 1/m^2.
+    """
+    return refusal(goal_claims(tracker.terms, goal, Q))
+
+
+def reach_claims(tracker: ObstacleTracker, goal: np.ndarray, Q: np.ndarray) -> tuple[GoalClaim, ...]:
+    """The obstacles whose reach covers the goal (d,) m: the tool will end closer to them than their class keeps.
+
+    Call it with the obstacles oriented along the motion's nominal (``tracker.orient``).
+    """
+    return tuple(c for c in goal_claims(tracker.terms, goal, Q) if not c.keepout)

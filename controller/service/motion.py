@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from wary.controller.obstacles.claims import GoalClaim
 from wary.controller.service.estimator import StateEstimator
 from wary.controller.service.limiter import SetpointLimiter
 from wary.controller.service.perception import ObstacleTracker
@@ -29,7 +30,12 @@ class PendingGoal:
 
 @dataclass
 class Motion:
-    """The motion toward the current goal (task coordinates, m; times s)."""
+    """The motion toward the current goal (task coordinates, m; times s).
+
+    ``fade`` (K+1,): the arrival fade of the nominal's obstacle terms
+    (:func:`wary.controller.problem.arrival.obstacle_fade`); ``claims``: the obstacles whose reach
+    covers the goal when the motion started (:mod:`wary.controller.obstacles.claims`).
+    """
 
     goal: np.ndarray
     goal_base: np.ndarray
@@ -42,6 +48,8 @@ class Motion:
     paused: str = ""
     rest_since: float | None = None
     min_distance: dict[str, float] = field(default_factory=dict)
+    fade: np.ndarray | None = None
+    claims: tuple[GoalClaim, ...] = ()
 
     def note_distances(self, tracker: ObstacleTracker, m: np.ndarray) -> None:
         """Keep each tracked obstacle's smallest distance (m) from the measured tool position ``m`` (d,) m."""

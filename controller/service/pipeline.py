@@ -26,11 +26,15 @@
    setpoint lies in the plane; its height approaches the plane at the model's slowest velocity limit.
 
 **At the goal** (progress past the nominal duration, measured and commanded positions within
-``goal_tolerance``, at rest) streaming ends and the arm holds. At rest for 0.3 s short of the goal
-(an obstacle within reach of the goal: the learned reward balances the tracking there) it stops
-with that reason; so does a tracking error (the measurement ``max_tracking_error`` from where the
-commands put it) or a settle timeout. A malformed or doubtful ``scene/obstacles`` pauses the motion.
-Each outcome is a transition of the :class:`~.states.StateMachine`.
+``goal_tolerance``, at rest) streaming ends and the arm holds. The obstacle terms fade out over the
+nominal's last 2 cm (the motion's ``fade``, :mod:`wary.controller.problem.arrival`, the mechanism
+the model was learned with), so past the nominal's end the plan tracks the goal alone and an
+obstacle near the goal cannot hold the tool short of it. At rest for 0.3 s short of the goal all
+the same (the arm did not follow) it stops with that reason; so does a tracking error (the
+measurement ``max_tracking_error`` from where the commands put it), a settle timeout, or an
+obstacle that moves or appears so that the goal is inside its keep-out (a goal there could only
+end in a protective stop). A malformed or doubtful ``scene/obstacles`` pauses the motion. Each
+outcome is a transition of the :class:`~.states.StateMachine`.
 """
 
 from __future__ import annotations
@@ -40,8 +44,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from wary.controller.mpc.solution import Solution
+from wary.controller.problem.arrival import ARRIVAL_SPEED, SETTLED_TIME, fade_window
 from wary.controller.service.estimator import StateEstimator
-from wary.controller.service.goals import fmt_mm
+from wary.controller.service.goals import fmt_mm, obstacle_problem
 from wary.controller.service.inputs import Inputs
 from wary.controller.service.lag import LagTracker
 from wary.controller.service.limiter import SetpointLimiter, step_toward
@@ -53,8 +58,6 @@ from wary.controller.service.trajectory import reference_at, shift_actions, stat
 
 log = logging.getLogger("wary.service")
 
-ARRIVAL_SPEED = 0.002  # m/s: "at rest" for arrival
-SETTLED_TIME = 0.3  # s at rest after the nominal motion, short of the goal: settled elsewhere
 MAX_GAP_PERIODS = 5  # a stream with no tick for longer than this many periods restarts from rest
 
 
@@ -106,6 +109,7 @@ class TickPipeline:
         self.last_min_clearance = float("inf")
         self.predicted_contact: dict | None = None  # the plan's first contact beyond the collision window
         self._pose_seq = -1
+        self._obstacles_seen: tuple[int, int, int] | None = None  # (motion, rebuilds, moves) last checked
 
     def use(self, runtime: ModelRuntime) -> None:
         """Plan with ``runtime`` from now on (a new model): the plan's clearance and contact start afresh."""
@@ -127,6 +131,8 @@ class TickPipeline:
         if not inp.perception_ok:
             self.machine.pause(inp.perception_problem or "scene/obstacles: malformed message; waiting for a valid one")
             return None
+        if not self._goal_clear(mo):
+            return None
         start = self.estimate(inp, m, now)
         if start is None:
             return None
@@ -134,6 +140,22 @@ class TickPipeline:
         if sol is None or not self.check(sol):
             return None
         return self.emit(start, sol, m, inp.pose.position, now)
+
+    def _goal_clear(self, mo: Motion) -> bool:
+        """False after stopping the motion because its goal is now inside an obstacle's keep-out.
+
+        Checked only when the obstacles changed since the last check (a move or a rebuild).
+        """
+        tracker = self.rt.tracker
+        seen = (id(mo), tracker.rebuilds, tracker.moves)
+        if seen == self._obstacles_seen:
+            return True
+        self._obstacles_seen = seen
+        why = obstacle_problem(tracker, mo.goal, self.rt.weights.Q)
+        if why:
+            self.machine.stop(f"goal claimed: {why}; a new goal is needed")
+            return False
+        return True
 
     # ------------------------------------------------------------------------------ estimate
 
@@ -203,8 +225,8 @@ class TickPipeline:
             return True
         mo.rest_since = (mo.rest_since or now) if at_rest else None
         if mo.rest_since is not None and now - mo.rest_since >= SETTLED_TIME:
-            self.machine.stop(f"settled {1000 * err_m:.1f} mm from the goal: the obstacle terms balance the "
-                              "tracking there (the goal is within an obstacle's reach)")
+            self.machine.stop(f"settled {1000 * err_m:.1f} mm from the goal: at rest for {SETTLED_TIME:.1f} s after "
+                              f"the nominal motion (command {1000 * err_c:.1f} mm from it)")
             return True
         if mo.progress > mo.duration + opts.settle_timeout:
             # the command's distance and the plan's speed say which arrival test failed
@@ -222,6 +244,7 @@ class TickPipeline:
         rt = self.rt
         rp, rv = reference_at(mo.nominal.x, mo.nominal.v, rt.dt, mo.progress, rt.horizon)
         obstacles = rt.tracker.obstacle_set(rp if start.predicted is None else start.predicted)
+        obstacles = obstacles.faded(fade_window(mo.fade, mo.progress / rt.dt, rt.horizon))
         sol = rt.solver.solve(start.s, start.U0, rp, rv, rt.weights, rt.limits, obstacles)
         if not (np.all(np.isfinite(sol.X)) and np.all(np.isfinite(sol.U))):
             self.machine.fault("the MPC returned non-finite values")

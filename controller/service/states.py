@@ -28,6 +28,9 @@ import logging
 from enum import StrEnum
 
 import numpy as np
+from wary.controller.obstacles.claims import GoalClaim
+from wary.controller.problem.arrival import obstacle_fade
+from wary.controller.service.goals import fmt_mm
 from wary.controller.service.motion import Motion, PendingGoal, Stream
 from wary.controller.skill import Rollout
 
@@ -121,12 +124,18 @@ class StateMachine:
         self.pending = pending
         self.enter(State.MOVING)
 
-    def start(self, nominal: Rollout) -> Motion:
-        """The pending goal's ``nominal`` is ready: its motion starts (and keeps the replaced one's distances)."""
+    def start(self, nominal: Rollout, claims: tuple[GoalClaim, ...] = ()) -> Motion:
+        """The pending goal's ``nominal`` is ready: its motion starts (and keeps the replaced one's distances).
+
+        ``claims``: the obstacles whose reach covers the goal (said in the log and the status).
+        """
         pg, previous = self.pending, self.motion
         self.pending = None
         self.motion = Motion(pg.goal, pg.goal_base, pg.start, nominal, pg.duration, pg.accepted_at, pg.orientation,
-                             min_distance={} if previous is None else previous.min_distance)
+                             min_distance={} if previous is None else previous.min_distance,
+                             fade=obstacle_fade(nominal.x), claims=tuple(claims))
+        for c in claims:
+            log.warning("goal %s: %s", fmt_mm(pg.goal), c.describe())
         if self.stream is not None:
             self.stream.U = np.zeros_like(self.stream.U)  # the old plan chased the old goal
         return self.motion

@@ -57,6 +57,9 @@ def controller_status(machine: StateMachine, pipeline: TickPipeline, *, goal_bas
         "progress_s": None if mo is None else round(mo.progress, 4),
         "duration_s": None if mo is None else round(mo.duration, 4),
         "time_to_goal_s": _rounded(machine.time_to_goal),
+        "goal_within_reach": [] if mo is None else [
+            {"label": c.label, "class": c.cls, "distance_m": round(c.distance, 6), "kept_m": round(c.kept, 6)}
+            for c in mo.claims],
         "arm": None if arm is None else {"state": arm.state, "is_homed": arm.is_homed, "is_busy": arm.is_busy},
         "arm_problem": arm_problem,
         "measured_cp_age_ms": None if not np.isfinite(pose_age) else round(1000 * pose_age, 2),
