@@ -1,7 +1,9 @@
 """A learned model cached per set of demonstrations, so that ``wary demo`` learns only once.
 
-The cache key is the SHA-256 of every demonstration file in the folder (names and bytes, sorted)
-and the wary version: editing a demonstration or upgrading wary learns again. Models live in
+The cache key is the SHA-256 of every demonstration file in the folder (names and bytes, sorted),
+the wary version and the arrival fade the closed loop is learned with
+(:data:`wary.controller.problem.arrival.FADE_LENGTH`): editing a demonstration, upgrading wary or
+changing how the loop arrives learns again. Models live in
 ``<cache root>/models/<key>/`` (the cache root is platformdirs' user cache dir for "wary",
 e.g. ``~/.cache/wary``, unless given). A model is learned into a temporary folder beside its
 final place and renamed into it, so a crash never leaves a half-written cached model, and two
@@ -32,14 +34,16 @@ def default_cache_root() -> Path:
 
 
 def demos_key(demo_dir: str | Path) -> str:
-    """Hex key of a demonstration folder's files and the wary version (first 16 hex digits of SHA-256)."""
+    """Hex key (first 16 hex digits of SHA-256) of a demonstration folder's files, the version, the arrival fade."""
+    from wary.controller.problem.arrival import FADE_LENGTH
+
     from wary import __version__
 
     folder = Path(demo_dir)
     files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix in SUFFIXES) if folder.is_dir() else []
     if not files:
         raise InputError("no demonstration files (*.yaml, *.csv) found", file=folder)
-    h = hashlib.sha256(f"wary {__version__}\n".encode())
+    h = hashlib.sha256(f"wary {__version__}\narrival fade {FADE_LENGTH!r} m\n".encode())
     for p in files:
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()[:16]
