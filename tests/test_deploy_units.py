@@ -4,6 +4,7 @@ naming the shipped configurations."""
 from __future__ import annotations
 
 import configparser
+import json
 import shlex
 import shutil
 import subprocess
@@ -11,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import zenoh
 from wary.controller.cli import COMMAND_MODULES, build_parser
 
 from tests.support.deploy_harness import DEPLOY, ROOT
@@ -44,12 +46,33 @@ def test_exec_start_is_a_wary_command_with_a_shipped_config(path):
     assert args.config == config
 
 
+#: Each unit's identity: its certificate and key, and its own system user ``wary-<identity>``.
+IDENTITY = {"wary-router.service": "router", "wary-sim.service": "sim", "wary-controller.service": "controller"}
+
+
 @pytest.mark.parametrize("path", UNITS, ids=lambda p: p.name)
 def test_units_run_unprivileged_in_etc_wary_and_restart_on_failure(path):
     service = unit(path)["Service"]
-    assert service["User"] == "wary" and service["WorkingDirectory"] == "/etc/wary"
+    assert service["WorkingDirectory"] == "/etc/wary"
     assert service["Restart"] == "on-failure"
     assert service["NoNewPrivileges"] == "yes" and service["ProtectSystem"] == "strict"
+
+
+@pytest.mark.parametrize("path", UNITS, ids=lambda p: p.name)
+def test_each_service_runs_as_its_own_user_and_uses_only_its_own_key(path):
+    service = unit(path)["Service"]
+    identity = IDENTITY[path.name]
+    assert service["User"] == f"wary-{identity}" and service["Group"] == f"wary-{identity}"
+    argv = shlex.split(service["ExecStart"])
+    config = zenoh.Config.from_file(str(DEPLOY / Path(argv[argv.index("--config") + 1]).name))
+    tls = json.loads(config.get_json("transport/link/tls"))
+    keys = {v for k, v in tls.items() if k.endswith("private_key") and v}
+    assert keys == {f"certs/{identity}.key"}, keys
+
+
+def test_no_two_services_share_a_user():
+    users = [unit(p)["Service"]["User"] for p in UNITS]
+    assert len(set(users)) == len(users) and "root" not in users
 
 
 @pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze is not installed")
