@@ -11,6 +11,11 @@ tremor, timing variation and trial-to-trial variation of its clearance. Outputs:
 * ``planar/heldout/scenes/``: scenes the learner never saw: a cat, a chair, a cat and a chair
   together, and a new goal P'_G with a cat; ``planar/heldout/demos/`` the demonstrator's answer
   for each (same stem), to compare the planned path against.
+* ``planar/demos/obstacle_classes/chair.yaml``: what this task's chair is (a leg 2 cm across). The
+  demonstrator keeps 2.5 cm from a chair's centre whatever its shape; next to the corners of the
+  built-in chair (a 3 x 3 cm box) that is inside its keep-out (box + 3 mm margin + the 4 mm tool
+  tip), and ``wary learn`` would refuse the demonstrations. The learned chair takes this class's
+  geometry and margin instead (README, "Where classes come from").
 """
 
 from __future__ import annotations
@@ -46,6 +51,24 @@ def _obstacles(demo: Demonstrator, items, goal=None):
     return pos, specs
 
 
+CHAIR_CLASS = """\
+# The planar examples' chair: a leg 2 cm across, which the demonstrator passes about 2.5 cm from
+# (its centre). wary learn uses this class instead of the built-in chair (a 3 x 3 cm box, whose corners
+# would put the demonstrations inside its keep-out) and copies its geometry and margin into the model.
+# Written by examples/generate.py.
+name: chair
+plugin: gaussian
+parameters:                    # replaced by the learned reward
+  weight: 5.0
+  covariance: [[0.000064, 0.0, 0.0], [0.0, 0.000064, 0.0], [0.0, 0.0, 0.000064]]   # (8 mm)^2
+geometry:
+  type: cylinder
+  radius: 0.010                # m
+  length: 0.040                # m, standing along z
+safety_margin: 0.003           # m
+"""
+
+
 def main() -> None:
     if ROOT.exists():
         shutil.rmtree(ROOT)
@@ -61,6 +84,8 @@ def main() -> None:
             pos, specs = _obstacles(demo, [(name, f, off)])
             t, x = demo.demonstrate(pos)
             write_demonstration(train, f"{name}_{i + 1:02d}", t, x, specs, frame="board")
+    (train / "obstacle_classes").mkdir()
+    (train / "obstacle_classes" / "chair.yaml").write_text(CHAIR_CLASS)
     scenes = ROOT / "heldout" / "scenes"
     scenes.mkdir(parents=True)
     for stem, (items, goal) in HELDOUT.items():

@@ -68,6 +68,8 @@ class ClassEntry:
     source: the file (or plugin) it was read from.
     plugin_origin: where the plugin came from (see :meth:`Registry.origin`).
     overrides: the origin and source of the entry it replaced, if any.
+    provenance: for each key of :data:`INHERITED_KEYS`, ``"<origin> (<source>)"`` of the layer that
+        set it (this entry's own, or the one it inherited it from), or ``"default"`` when no layer did.
     """
 
     definition: ClassDefinition
@@ -76,6 +78,7 @@ class ClassEntry:
     source: str
     plugin_origin: str
     overrides: str | None = None
+    provenance: dict[str, str] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -172,8 +175,11 @@ class ClassCatalogue:
 def _entry(
     definition: ClassDefinition, origin: str, source: str, registry: Registry, previous: ClassEntry | None
 ) -> ClassEntry:
+    given = definition.spec.model_fields_set
+    here = f"{origin} ({source})"
+    provenance = {k: here if k in given else "default" for k in INHERITED_KEYS}
     if previous is not None and origin != "built-in":
-        given = definition.spec.model_fields_set
+        provenance.update({k: previous.provenance.get(k, "default") for k in INHERITED_KEYS if k not in given})
         inherit = {k: getattr(previous.spec, k) for k in INHERITED_KEYS if k not in given}
         if inherit:
             spec = definition.spec.model_copy(update=inherit)
@@ -193,6 +199,7 @@ def _entry(
         source,
         registry.origin(name),
         None if previous is None else f"{previous.origin} ({previous.source})",
+        provenance,
     )
 
 

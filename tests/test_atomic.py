@@ -69,7 +69,8 @@ def test_write_model_keeps_hand_written_files_and_drops_stale_learned_classes(tm
     fewer = type(model)(**{**model.__dict__, "classes": {"cat": ClassParams(1.0, np.eye(model.dim) * 1e-4)}})
     write_model(out, fewer)
     names = sorted(p.name for p in (out / "obstacle_classes").iterdir())
-    assert names == ["cat.yaml", "crate.stl", "crate.yaml"]
+    # chair.yaml: the class the demonstrations' folder defines (examples/planar/demos/obstacle_classes), copied
+    assert names == ["cat.yaml", "chair.yaml", "crate.stl", "crate.yaml"]
     assert read_model(out).classes.keys() == {"cat"}
 
 

@@ -17,7 +17,10 @@ def add_parser(sub) -> None:
     d = LearnOptions
     p = options.add_command(sub, "learn", run, "learn a model from demonstrations", """
         Learn the nominal skill (NLPCA + DMP) and a reward per obstacle class (IOC) from every *.yaml
-        demonstration in DEMO_DIR.
+        demonstration in DEMO_DIR. Classes defined in DEMO_DIR/obstacle_classes/*.yaml (geometry, safety
+        margin, ... of your own labels) take precedence over the built-in ones and are copied into the model;
+        the output says, per class, what it inherited and from where. Fails before fitting if the demonstrations
+        of a class pass inside its keep-out (where the controller would stop).
         """)
     p.add_argument("demo_dir", metavar="DEMO_DIR")
     p.add_argument("-o", "--output", required=True, metavar="MODEL_DIR")
@@ -81,6 +84,13 @@ def run(args: argparse.Namespace) -> int:
                       f"{', '.join(f'{1000 * s:.1f}' for s in p.covariance.diagonal() ** 0.5)} mm, "
                       f"fit rms {1000 * info.get('rms_m', float('nan')):.2f} mm, "
                       f"demonstrated clearance {1000 * info['demonstrated_clearance_m']:.1f} mm")
+    from wary.controller.learning.class_report import origin_lines
+
+    origins = {c: info["keys"] for c, info in model.training.get("classes", {}).items() if "keys" in info}
+    if origins:
+        console.print("where each class's geometry and safety margin come from:")
+        for line in origin_lines(origins):
+            console.print(line, highlight=False, markup=False, soft_wrap=True)
     console.print(f"default class for unknown labels: {model.default_class}")
     console.print(f"wrote {path} in {model.training['seconds']:.1f} s")
     return 0

@@ -1,9 +1,10 @@
 """A learned model cached per set of demonstrations, so that ``wary demo`` learns only once.
 
-The cache key is the SHA-256 of every demonstration file in the folder (names and bytes, sorted),
+The cache key is the SHA-256 of every demonstration file in the folder and every file of its own
+class folder ``obstacle_classes/`` (names and bytes, sorted),
 the wary version and the arrival fade the closed loop is learned with
 (:data:`wary.controller.problem.arrival.FADE_LENGTH`): editing a demonstration, upgrading wary or
-changing how the loop arrives learns again. Models live in
+changing a class of the folder or how the loop arrives learns again. Models live in
 ``<cache root>/models/<key>/`` (the cache root is platformdirs' user cache dir for "wary",
 e.g. ``~/.cache/wary``, unless given). A model is learned into a temporary folder beside its
 final place and renamed into it, so a crash never leaves a half-written cached model, and two
@@ -34,7 +35,9 @@ def default_cache_root() -> Path:
 
 
 def demos_key(demo_dir: str | Path) -> str:
-    """Hex key (first 16 hex digits of SHA-256) of a demonstration folder's files, the version, the arrival fade."""
+    """Hex key (first 16 hex digits of SHA-256) of a demonstration folder's files (with its own class folder's),
+    the version, the arrival fade."""
+    from wary.controller.learning.class_folder import demo_class_folder
     from wary.controller.problem.arrival import FADE_LENGTH
 
     from wary import __version__
@@ -43,9 +46,12 @@ def demos_key(demo_dir: str | Path) -> str:
     files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix in SUFFIXES) if folder.is_dir() else []
     if not files:
         raise InputError("no demonstration files (*.yaml, *.csv) found", file=folder)
+    classes = demo_class_folder(folder)
+    if classes is not None:  # the demonstrations' own classes and the meshes they name
+        files += sorted(p for p in classes.iterdir() if p.is_file())
     h = hashlib.sha256(f"wary {__version__}\narrival fade {FADE_LENGTH!r} m\n".encode())
     for p in files:
-        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+        h.update(p.relative_to(folder).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
 

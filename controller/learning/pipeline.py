@@ -174,26 +174,45 @@ def response_signs(problems: list[DemoProblem], classes: list[str],
 
 def learn(demos: list[Demonstration], options: LearnOptions | None = None,
           progress: Progress | None = None, on_stage: Callable[[str], None] | None = None, *,
-          class_dirs: Sequence[str | Path] = ()) -> Model:
+          class_dirs: Sequence[str | Path] = (), own_classes: bool = True) -> Model:
     """Learn a model from demonstrations (see the module docstring).
 
     ``class_dirs``: class folders besides the built-ins and plugins (a task's own classes); they shape
     the fit and the learned class files carry their keys (see the module docstring).
+    ``own_classes``: use the demonstrations' own class folder, ``obstacle_classes/`` in the folder of
+    the first demonstration, if there is one (:mod:`.class_folder`): the last layer of classes; the
+    model carries its classes (learned or copied) and their meshes.
+
+    Before fitting, the demonstrations are checked against the keep-out of every class they name
+    (:func:`.keepout.check_keepouts`: a :class:`~.keepout.KeepOutError` names each class they pass
+    inside). The training report says, per class, where its geometry and margin come from
+    (:func:`.class_report.class_origins`, under ``classes.<name>.keys``).
     """
+    from wary.controller.learning.class_folder import FOLDER, copied_classes, demo_class_folder
+    from wary.controller.learning.class_report import class_origins
+    from wary.controller.learning.keepout import check_keepouts
+    from wary.obstacle_classes.catalogue import load_catalogue
+
     options = options or LearnOptions()
     stage = on_stage or (lambda _msg: None)
     t0 = time.perf_counter()
+    source = demos[0].source.parent if demos and demos[0].source is not None else None
+    folder = demo_class_folder(source) if own_classes else None
+    class_dirs = [*class_dirs, *([folder] if folder is not None else [])]
+    classes = sorted({o.class_name for dm in demos for o in dm.obstacles})
+    unknown = sorted(set(options.attract or ()) - set(classes))
+    if unknown:
+        raise InputError(f"attract: no demonstration shows class {', '.join(map(repr, unknown))} "
+                         f"(classes: {', '.join(classes) or 'none'})", field="attract")
+    catalogue = load_catalogue(class_dirs=class_dirs)
+    closest = check_keepouts([dm for dm in demos if not dm.is_nominal], catalogue,
+                             source / FOLDER if source is not None else None)
     stage("nominal skill")
     skill, curve = learn_skill(demos, options)
     settings = settings_for(demos, options)
     d = demos[0].dim
     q = np.full(d, options.q)
     problems = [demo_problem(dm, skill, settings) for dm in demos if not dm.is_nominal]
-    classes = sorted({c for p in problems for c in p.classes})
-    unknown = sorted(set(options.attract or ()) - set(classes))
-    if unknown:
-        raise InputError(f"attract: no demonstration shows class {', '.join(map(repr, unknown))} "
-                         f"(classes: {', '.join(classes) or 'none'})", field="attract")
     signs = response_signs(problems, classes, options.attract)
     standoffs = dict(options.standoff) if options.standoff is not None else catalogue_standoffs(classes, class_dirs)
     standoffs = {c: float(standoffs.get(c, 0.0)) for c in classes}
@@ -242,6 +261,12 @@ def learn(demos: list[Demonstration], options: LearnOptions | None = None,
     features = catalogue_features(classes, class_dirs)
     for c, f in features.items():
         report["classes"].setdefault(c, {})["feature"] = f
+    for c, info in class_origins(classes, catalogue, closest).items():
+        report["classes"].setdefault(c, {})["keys"] = info
+    class_keys = supplied_class_keys(classes, class_dirs)
+    files = None
+    if folder is not None:
+        files, class_keys = copied_classes(folder, catalogue, set(fitted), class_keys)
     return Model(skill, d, curve.duration, settings, q, fitted, default_class, demos[0].frame, report,
                  {c: v for c, v in standoffs.items() if v > 0}, {c: f for c, f in features.items() if f != "centre"},
-                 supplied_class_keys(classes, class_dirs) or None)
+                 class_keys or None, files or None)

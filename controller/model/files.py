@@ -138,6 +138,9 @@ def class_document(name: str, params: ClassParams, standoff: float = 0.0, featur
 
 
 LEARNED_HEADER = "# learned by wary learn\n"
+#: The first line of a class file ``wary learn`` copied from the demonstrations' class folder
+#: (``Model.class_files``); like a learned one, it is replaced by the next ``wary learn``.
+COPIED_HEADER = "# copied by wary learn"
 
 
 def check_model_target(directory: str | Path) -> Path:
@@ -180,7 +183,8 @@ def kept_files(directory: str | Path) -> dict[str, bytes]:
     for entry in sorted(folder.iterdir()):
         if entry.is_file() and not entry.is_symlink():
             data = entry.read_bytes()
-            if not (entry.suffix == ".yaml" and data.startswith(LEARNED_HEADER.encode())):
+            written = data.startswith(LEARNED_HEADER.encode()) or data.startswith(COPIED_HEADER.encode())
+            if not (entry.suffix == ".yaml" and written):
                 out[f"obstacle_classes/{entry.name}"] = data
     return out
 
@@ -192,6 +196,7 @@ def write_model(directory: str | Path, model: Model) -> Path:
         if file_stem_problem(name):
             raise InputError(f"class {file_stem_problem(name)}", file=directory, field="classes")
     files: dict[str, bytes] = kept_files(directory)
+    files.update({f"obstacle_classes/{name}": data for name, data in sorted((model.class_files or {}).items())})
     for name, params in sorted(model.classes.items()):
         standoff = (model.standoffs or {}).get(name, 0.0)
         feature = (model.features or {}).get(name, "centre")

@@ -64,6 +64,8 @@ class Model:
     class_keys: class -> the further keys its class file carries (geometry, safety_margin,
         collision_check, catch; :data:`wary.controller.model.files.CARRIED_KEYS`), for classes
         learned from a definition the learner was given.
+    class_files: further files of the model's ``obstacle_classes/`` (name -> bytes): the class files
+        and meshes ``wary learn`` copied from the demonstrations' own class folder.
     """
 
     skill: SkillModel
@@ -78,3 +80,4 @@ class Model:
     standoffs: dict[str, float] | None = None
     features: dict[str, str] | None = None
     class_keys: dict[str, dict] | None = None
+    class_files: dict[str, bytes] | None = None
