@@ -147,7 +147,7 @@ def _arrival_args(until: ArrivalTest | None, d: int, dt: float) -> tuple:
     if until is None:
         return np.zeros(d), -1.0, 0.0, 0, 1
     return (np.asarray(until.goal, float).reshape(d), float(until.tolerance), float(until.speed),
-            int(np.ceil(until.after / dt - 1e-9)), max(1, round(until.settle / dt)))
+            int(np.ceil(until.after / dt - 1e-9)), max(1, round(min(until.settle, 1e9) / dt)))
 
 
 def run_static(

@@ -38,7 +38,7 @@ from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
 from wary.controller.obstacles.claims import GoalClaim, goal_claims, refusal
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
-from wary.controller.problem.arrival import ArrivalTest
+from wary.controller.problem.arrival import FADE_LENGTH, SETTLED_TIME, ArrivalTest, obstacle_fade
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.reward import KIND_QUADRATIC
 from wary.controller.skill import Rollout
@@ -128,11 +128,15 @@ def _ending(traj: Trajectory, goal: np.ndarray, max_time: float) -> str:
 
 
 def plan(model: Model, scene: Scene, catalogue: ClassCatalogue, *, scene_file: str | Path | None = None,
-         max_time: float | None = None) -> Plan:
+         max_time: float | None = None, fade_length: float = FADE_LENGTH, settle: float = SETTLED_TIME) -> Plan:
     """Plan ``scene`` with ``model``; obstacle classes come from ``catalogue``.
 
     ``max_time`` (s, > 0): the longest the closed loop runs, default :data:`MAX_TIME_FACTOR` times the
     nominal duration (shorter than the nominal, the plan cannot arrive: ``timeout``).
+    ``fade_length`` (m): the arrival fade; 0 runs the loop without it, for comparisons only (the
+    model was learned with :data:`~wary.controller.problem.arrival.FADE_LENGTH`).
+    ``settle`` (s): at rest this long short of the goal after the nominal ends the loop as
+    ``settled`` (``inf``: run on until ``max_time``).
     """
     if scene.dim != model.dim:
         raise InputError(f"scene is {scene.dim}-D but the model is {model.dim}-D", file=scene_file, field="start")
@@ -161,17 +165,18 @@ def plan(model: Model, scene: Scene, catalogue: ClassCatalogue, *, scene_file: s
         clear = np.linalg.norm(positions - start, axis=1)
         return Plan(still, nominal, labels, classes, positions, clear, goal, REJECTED, f"goal rejected: {why}",
                     claims, n_steps * dt)
-    until = ArrivalTest(goal, after=n_nominal * dt)
+    until = ArrivalTest(goal, after=n_nominal * dt, settle=settle)
+    fade = obstacle_fade(nominal.x, fade_length)
     static = all(f == "centre" for f in horizon.feature) and not np.any(horizon.kind == KIND_QUADRATIC)
     if static:
         traj = run_static(s0, nominal.x, nominal.v, n_steps, horizon=s.horizon, dt=dt, weights=weights,
                           limits=s.limits, kind=horizon.kind, weight=horizon.weight, precision=horizon.precision,
                           margin=horizon.margin, positions=horizon.centre_anchors(), max_iter=s.max_iter, tol=s.tol,
-                          until=until)
+                          fade=fade, until=until)
     else:
         controller = RecedingHorizon(ILQRSolver(s.horizon, dt, s.max_iter, s.tol), weights, s.limits)
         first, _ = reference_window(nominal.x, nominal.v, 0, s.horizon)
-        traj = run(s0, nominal.x, nominal.v, n_steps, controller, horizon.obstacles_at(first), until=until)
+        traj = run(s0, nominal.x, nominal.v, n_steps, controller, horizon.obstacles_at(first), fade=fade, until=until)
     clear = np.array([np.min(np.linalg.norm(traj.p - p, axis=1)) for p in positions])
     return Plan(traj, nominal, labels, classes, positions, clear, goal, traj.outcome,
                 _ending(traj, goal, n_steps * dt), claims, n_steps * dt)
