@@ -76,19 +76,20 @@ def test_the_plan_goes_out_at_20_hz_while_moving_with_h_plus_1_points_from_the_s
                 nominal = out.nominal(loop.ctl, stamp)
                 if nominal is not None:
                     nominals.append(codec.decode_path(codec.encode_path(nominal)))
-                plan = out.plan(loop.ctl, now, stamp)
+                plan = out.plan(loop.ctl, now, stamp, cmd.position)
                 if plan is not None:
                     plans.append(codec.decode_path(codec.encode_path(plan)))
             if loop.ctl.state in (HOLDING, STOPPED):
                 break
         assert loop.ctl.state == HOLDING, loop.ctl.reason
-        assert out.plan(loop.ctl, loop.t + 1.0, 0.0) is None  # nothing while holding
+        assert out.plan(loop.ctl, loop.t + 1.0, 0.0, np.zeros(3)) is None  # nothing while holding
     assert len(nominals) == len(goals)  # once per goal
     for nom, goal in zip(nominals, goals, strict=True):
         assert nom.frame_id == "PSM1_base"
         assert np.allclose(nom.positions[-1], loop.frame.to_base(np.array(goal)), atol=1e-6)
         assert np.allclose(np.diff(nom.stamps), loop.ctl.dt, atol=1e-6)
     sent = dict(commands)
+    vmax = float(np.max(loop.model.settings.limits.vel))
     streaming = commands[-1][0] - commands[0][0]
     assert len(plans) == pytest.approx(20.0 * streaming, rel=0.1)
     for p in plans:
@@ -96,6 +97,9 @@ def test_the_plan_goes_out_at_20_hz_while_moving_with_h_plus_1_points_from_the_s
         assert np.allclose(np.diff(p.stamps), loop.ctl.dt, atol=1e-6) and p.stamps[0] == pytest.approx(p.stamp)
         setpoint = sent[p.stamp]  # the servo_cp of the same tick
         assert np.linalg.norm(p.positions[0] - setpoint) < 1e-3
+        # the solved horizon follows on from it: one model step at most at the velocity limit, and in the plane
+        assert np.linalg.norm(p.positions[1] - setpoint) <= vmax * loop.ctl.dt + 1e-3
+        assert np.allclose(p.positions[:, 2], setpoint[2])
     gaps = np.diff([p.stamp for p in plans])
     assert np.median(gaps) == pytest.approx(0.05, abs=0.0021)
 
@@ -107,5 +111,5 @@ def test_plan_rate_zero_publishes_nothing(planar_model_dir):
     out = PlanOutbox("PSM1_base", 0.0)
     for _ in range(200):
         loop.step()
-        assert out.nominal(loop.ctl, 1.0) is None and out.plan(loop.ctl, loop.t, 1.0) is None
+        assert out.nominal(loop.ctl, 1.0) is None and out.plan(loop.ctl, loop.t, 1.0, np.zeros(3)) is None
     assert loop.ctl.stream is not None

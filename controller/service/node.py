@@ -251,20 +251,20 @@ class ServiceNode:
                                                                         self.frame_id)))
             fig.sent(time.monotonic(), now, inp.pose.arrival if driven else None)
             if self._plan_pub is not None:
-                self._send_plans(now, stamp)
+                self._send_plans(now, stamp, cmd.position)
         else:
             fig.stream_ended()
         fig.tick(driven)
         return driven, consumed
 
-    def _send_plans(self, now: float, stamp: float) -> None:
+    def _send_plans(self, now: float, stamp: float, setpoint) -> None:
         """``controller/nominal`` of a motion that just started and ``controller/plan`` when due (after the
         setpoint went out, so that they never delay it)."""
         try:
             nominal = self.plans.nominal(self.controller, stamp)
             if nominal is not None:
                 self._nominal_pub.put(codec.encode_path(nominal))
-            plan = self.plans.plan(self.controller, now, stamp)
+            plan = self.plans.plan(self.controller, now, stamp, setpoint)
             if plan is not None:
                 self._plan_pub.put(codec.encode_path(plan))
         except Exception:  # what the controller is doing matters more than showing it

@@ -1,11 +1,12 @@
 """The controller's plan and the motion's nominal as ``nav_msgs/Path`` messages, and when they go out.
 
-``controller/plan`` (:meth:`PlanOutbox.plan`): the H+1 positions of the plan the tick just solved,
-in ``<arm>_base`` (a planar model's at the height of the setpoint sent in that tick), pose h at
-``stamp + h dt``, where ``stamp`` is the wall-clock stamp of that tick's ``servo_cp``; at most
-``plan_rate`` per second (20 Hz), only while setpoints stream (nothing while holding, paused or
-stopped). Pose 0 is the state the solve started from, one control period before the setpoint
-that tick sent.
+``controller/plan`` (:meth:`PlanOutbox.plan`): H+1 poses in ``<arm>_base``. Pose 0 is the
+setpoint that tick sent on ``servo_cp``, with its stamp ``stamp`` (the path's header stamp too);
+poses 1..H are the positions the plan just solved reaches at ``stamp + h dt`` (a planar model's
+at the height of that setpoint). The solve starts from the estimated state, which the clamp may
+keep the setpoint from (by about a millimetre against a busy arm): pose 0 shows what the arm was
+told, not the estimate. At most ``plan_rate`` per second (20 Hz), only while setpoints stream
+(nothing while holding, paused or stopped).
 
 ``controller/nominal`` (:meth:`PlanOutbox.nominal`): the nominal rollout of a motion (K+1
 positions; a planar model's on its plane), pose k at ``stamp + t_k``, once when the motion
@@ -42,11 +43,11 @@ class PlanOutbox:
     def enabled(self) -> bool:
         return self.period is not None
 
-    def plan(self, ctl, now: float, stamp: float) -> TimedPath | None:
+    def plan(self, ctl, now: float, stamp: float, setpoint: np.ndarray) -> TimedPath | None:
         """The plan of the tick at ``now`` (s, monotonic) when one is due, else None.
 
-        ``ctl``: the :class:`~.control.Controller` after its tick; ``stamp``: the wall-clock stamp of
-        the ``servo_cp`` that tick sent, s.
+        ``ctl``: the :class:`~.control.Controller` after its tick; ``setpoint`` (3,) m and ``stamp``
+        (wall clock, s): the ``servo_cp`` that tick sent.
         """
         st, mo = ctl.stream, ctl.motion
         if self.period is None or st is None or mo is None or now < self._next:
@@ -56,6 +57,7 @@ class PlanOutbox:
         frame, dt = ctl.frame, ctl.dt
         n = st.X.shape[0]
         positions = frame.points_to_base(st.X[:, :frame.dim], st.z if frame.dim == 2 else None)
+        positions[0] = setpoint
         return TimedPath(positions, stamp + dt * np.arange(n), np.tile(mo.orientation, (n, 1)), stamp, self.frame_id)
 
     def nominal(self, ctl, stamp: float) -> TimedPath | None:
