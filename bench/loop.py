@@ -16,9 +16,18 @@ Figures (rate, latency p99 and gap p99 have budgets: ``BUDGET`` below, README.md
 * also the same gaps as received here (``received_gap_p99_ms``, after Zenoh), compute time, the
   number of motions, clamps, stream restarts, and ``ratios`` (figure / budget; <= 1 is within).
 
+**``--compare``** runs three phases, each with new processes and ``--seconds`` of motions, and
+prints each phase's figures under ``phases`` with ``ratios`` between them (``--rounds N`` repeats
+the three in turn, to spread the machine's other load over them):
+
+* ``no_plan``: ``wary run --plan-rate 0``, the loop without ``controller/plan`` (the baseline);
+* ``plan``: ``wary run`` as shipped, publishing its plan at 20 Hz and each nominal;
+* ``view``: the same with ``wary view --model ... --mcap ...`` running and a Foxglove WebSocket
+  client (``tests/support/foxglove_client.py``) subscribed to every channel it serves.
+
 Opt out (CI, a loaded machine) with ``WARY_SKIP_LOOP_BENCH=1``: it then prints ``{"skipped": ...}``.
 
-    python bench/loop.py [--seconds 60] [--cache-dir DIR]
+    python bench/loop.py [--seconds 60] [--cache-dir DIR] [--compare [--rounds N]]
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,30 +49,31 @@ from wary.controller.learning.cache import cached_model
 from wary.controller.tasks.demo import APPROACH_HEIGHT, DEMO_PLANE_ORIGIN, examples_root
 
 BUDGET = {"rate_hz": 500.0, "latency_p99_ms": 2.0, "gap_p99_ms": 3.0}
+PHASES = ("no_plan", "plan", "view")
+COMPARED = ("rate_hz", "latency_p50_ms", "latency_p99_ms", "gap_p99_ms", "compute_p50_ms", "compute_p99_ms",
+            "misses_per_1000")
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=60.0, help="how long to keep the controller moving")
-    ap.add_argument("--cache-dir", type=Path, help="model cache root (default: the user cache dir)")
-    ap.add_argument("--realtime", action="store_true", help="run the controller with wary run --realtime")
-    args = ap.parse_args()
-    if os.environ.get("WARY_SKIP_LOOP_BENCH"):
-        print(json.dumps({"skipped": "WARY_SKIP_LOOP_BENCH is set"}))
-        return 0
-
-    model_dir, _ = cached_model(examples_root() / "demos", args.cache_dir)
+def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: bool = True, view: bool = False
+              ) -> dict:
+    """One run of ``seconds`` of motions with new processes; the figures of the module docstring."""
     scene_file = examples_root() / "heldout" / "scenes" / "cat_chair.yaml"
     scene = load_scene(scene_file)
     origin = np.array(DEMO_PLANE_ORIGIN)
     ends = [to_base(np.array(scene.start), origin)[0], to_base(np.array(scene.goal), origin)[0]]
     po = [str(v) for v in DEMO_PLANE_ORIGIN]
-    sim_port, ctl_port = free_tcp_port(), free_tcp_port()
+    sim_port, ctl_port, view_port = free_tcp_port(), free_tcp_port(), free_tcp_port()
     sim = WaryProcess("sim", "--scene", str(scene_file), "--plane-origin", *po, "--listen", loopback(sim_port),
                       name="sim")
     ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--listen", loopback(ctl_port),
-                      "--connect", loopback(sim_port), *(["--realtime"] if args.realtime else []), name="run")
-    client = None
+                      "--connect", loopback(sim_port), *(["--realtime"] if realtime else []),
+                      *([] if plan else ["--plan-rate", "0"]), name="run")
+    tmp = tempfile.TemporaryDirectory(prefix="wary-bench-loop-")
+    viewer = WaryProcess("view", "--connect", loopback(sim_port), "--connect", loopback(ctl_port), "--port",
+                         str(view_port), "--model", str(model_dir), "--mcap", str(Path(tmp.name) / "view.mcap"),
+                         name="view") if view else None
+    client = fx = None
     motions, outcomes, reasons = 0, {}, []
     try:
         sim.start()
@@ -70,6 +81,16 @@ def main() -> int:
         client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
         if not (wait_until(lambda: client.pose is not None, 60) and wait_until(lambda: client.status is not None, 60)):
             raise RuntimeError("simulator or controller did not start:\n" + sim.log_text() + ctl.log_text())
+        if viewer is not None:
+            sys.path.insert(0, str(ROOT))
+            from tests.support.foxglove_client import FoxgloveClient
+
+            viewer.start()
+            if not wait_until(lambda: "open Foxglove" in viewer.log_text(), 60):
+                raise RuntimeError("wary view did not start:\n" + viewer.log_text())
+            fx = FoxgloveClient(view_port).start()
+            if not wait_until(lambda: len(fx.channels) >= 4, 20):
+                raise RuntimeError(f"the WebSocket client got no channels ({fx.error})")
         if not client.enable_and_home(30):
             raise RuntimeError(f"the arm did not home: {client.state}")
         for target in (ends[0] + np.array([0.0, 0.0, APPROACH_HEIGHT]), ends[0]):
@@ -77,7 +98,7 @@ def main() -> int:
                 raise RuntimeError("move_cp to the start did not arrive")
         wait_until(lambda: client.status["arm_problem"] == "", 5)
         client.start_recording()
-        t_end = time.monotonic() + args.seconds
+        t_end = time.monotonic() + seconds
         while time.monotonic() < t_end:
             target = ends[(motions + 1) % 2]
             client.send_goal(target)
@@ -95,30 +116,38 @@ def main() -> int:
         time.sleep(0.3)
         status = client.fresh_status(3.0) or client.status
         sim_status = client.fresh_sim_status(3.0) or {}
+        seen = {t: fx.count(t) for t in fx.channels} if fx is not None else None
     finally:
+        if fx is not None:
+            fx.close()
         if client is not None:
             client.close()
-        ctl.stop()
-        sim.stop()
-        ctl.cleanup()
-        sim.cleanup()
+        for p in (viewer, ctl, sim):
+            if p is not None:
+                p.stop()
+                p.cleanup()
+        tmp.cleanup()
     run = status["loop"]["run"]
     in_stream = received[received < 0.1]  # gaps between motions are not gaps of a stream
+    commands = status["loop"]["commands"]
     out = {
         "rate_hz": run["rate_hz"],
         "latency_p50_ms": run["latency_p50_ms"],
         "latency_p99_ms": run["latency_p99_ms"],
         "gap_p99_ms": run["gap_p99_ms"],
         "deadline_misses": run["deadline_misses"],
+        "misses_per_1000": round(1000 * run["deadline_misses"] / commands, 3) if commands else None,
         "latency_max_ms": run["latency_max_ms"],
         "gap_max_ms": run["gap_max_ms"],
         "compute_p50_ms": run["compute_p50_ms"],
         "compute_p99_ms": run["compute_p99_ms"],
         "received_gap_p99_ms": round(1000 * float(np.percentile(in_stream, 99)), 4) if len(in_stream) else None,
-        "commands": status["loop"]["commands"],
+        "commands": commands,
         "latency_samples": run["samples"],
-        "seconds": args.seconds,
-        "realtime": args.realtime,
+        "seconds": seconds,
+        "realtime": realtime,
+        "plan_published": plan,
+        "view": view,
         "motions": motions,
         "outcomes": outcomes,
         "stop_reasons": reasons,
@@ -133,10 +162,56 @@ def main() -> int:
             "latency_p99": round(run["latency_p99_ms"] / BUDGET["latency_p99_ms"], 3),
             "gap_p99": round(run["gap_p99_ms"] / BUDGET["gap_p99_ms"], 3),
         },
-        "cpus": os.cpu_count(),
         "loadavg_1min": round(os.getloadavg()[0], 2),
     }
-    print(json.dumps(out))
+    if seen is not None:
+        out["websocket_messages"] = seen
+    return out
+
+
+def median_of(runs: list[dict]) -> dict:
+    """The median of each compared figure over the rounds of one phase (the runs themselves go under ``runs``)."""
+    return {k: float(np.median([r[k] for r in runs if r[k] is not None])) for k in COMPARED}
+
+
+def ratios(a: dict, b: dict) -> dict:
+    """Figure of ``a`` over the same figure of ``b`` (1.0: the same)."""
+    return {k: round(a[k] / b[k], 3) if b[k] else None for k in COMPARED}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="how long to keep the controller moving (per phase)")
+    ap.add_argument("--cache-dir", type=Path, help="model cache root (default: the user cache dir)")
+    ap.add_argument("--realtime", action="store_true", help="run the controller with wary run --realtime")
+    ap.add_argument("--compare", action="store_true", help="no plan, plan, and plan with wary view connected")
+    ap.add_argument("--rounds", type=int, default=1, help="with --compare: how many times to run the three phases")
+    args = ap.parse_args()
+    if os.environ.get("WARY_SKIP_LOOP_BENCH"):
+        print(json.dumps({"skipped": "WARY_SKIP_LOOP_BENCH is set"}))
+        return 0
+
+    model_dir, _ = cached_model(examples_root() / "demos", args.cache_dir)
+    if not args.compare:
+        out = run_phase(model_dir, args.seconds, realtime=args.realtime)
+        print(json.dumps({**out, "cpus": os.cpu_count()}))
+        return 0
+    runs: dict[str, list[dict]] = {p: [] for p in PHASES}
+    for _ in range(args.rounds):
+        for phase in PHASES:
+            runs[phase].append(run_phase(model_dir, args.seconds, realtime=args.realtime, plan=phase != "no_plan",
+                                         view=phase == "view"))
+    medians = {p: median_of(r) for p, r in runs.items()}
+    print(json.dumps({
+        "phases": medians,
+        "ratios": {"plan_vs_no_plan": ratios(medians["plan"], medians["no_plan"]),
+                   "view_vs_plan": ratios(medians["view"], medians["plan"]),
+                   "view_vs_no_plan": ratios(medians["view"], medians["no_plan"])},
+        "runs": runs,
+        "seconds_per_phase": args.seconds,
+        "rounds": args.rounds,
+        "cpus": os.cpu_count(),
+    }))
     return 0
 
 

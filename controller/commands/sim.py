@@ -51,6 +51,10 @@ def run(args: argparse.Namespace) -> int:
                         plane_origin=options.plane_origin_from_args(args), duration=options.duration_from_args(args)),
     )
     node = SimNode(cfg)
+    from wary.controller.view.hint import view_hint
+
+    print(view_hint(list(args.listen) or list(args.connect), config=args.config,
+                    arm=arm if arm != SimConfig.arm else None), flush=True)
     try:
         with on_stop_signals(node.stop):
             node.run()

@@ -76,6 +76,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
     from wary.controller.planning.figure import plot_scene
     from wary.controller.planning.plan import plan
     from wary.controller.service.control import nominal_duration
+    from wary.controller.view.hint import view_hint
     from wary.obstacle_classes.catalogue import load_catalogue
 
     for path, what in ((opts.demos, "demonstrations folder"), (opts.scene, "scene file")):
@@ -109,6 +110,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
         ctl.start()
         client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
         say("starting the simulator and the controller ...")
+        say(view_hint([loopback(sim_port), loopback(ctl_port)], model=str(model_dir)))
         if not wait_until(lambda: client.pose is not None or not sim.alive(), opts.timeout) or not sim.alive():
             raise _fail("the simulator did not start", sim)
         if not wait_until(lambda: client.status is not None or not ctl.alive(), opts.timeout) or not ctl.alive():
