@@ -116,3 +116,24 @@ def start_router(pki, config: str) -> tuple[WaryProcess, int]:
         router.cleanup()
         raise
     return router, port
+
+
+class ServiceProcess(launch.WaryProcess):
+    """A command line run as a systemd unit would (any program, not ``python -m wary``), in ``cwd``
+    with ``env`` added, in its own process group, with its output in a log file."""
+
+    def __init__(self, argv: list[str], *, cwd: Path, env: dict | None = None, name: str = "service"):
+        super().__init__(*argv[1:], name=name, cwd=Path(cwd), env=env)
+        self.program = argv[0]
+
+    def start(self) -> ServiceProcess:
+        import subprocess
+
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", **self.env}
+        self.proc = subprocess.Popen([self.program, *self.args], cwd=self.cwd, stdin=subprocess.DEVNULL,
+                                     stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+        return self
+
+    def wait_for(self, pattern: str, timeout: float = 30.0) -> re.Match:
+        """Wait until the output matches ``pattern`` (regex); fails with the log if it never does."""
+        return WaryProcess.wait_for(self, pattern, timeout)
