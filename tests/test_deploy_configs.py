@@ -110,3 +110,28 @@ def test_dvrk_bridge_is_a_tls_client_as_the_arm_with_the_contract_allow_lists():
     acl = get(load("router.json5"), "access_control")
     arm = next(s for s in acl["subjects"] if s["id"] == "arm")
     assert "dvrk" in arm["cert_common_names"]
+
+
+@pytest.mark.parametrize("name", ROUTERS)
+def test_routers_bound_unauthenticated_connections_and_drop_expired_certificates(name):
+    config = load(name)
+    unicast = get(config, "transport/unicast")
+    assert unicast["accept_timeout"] == 2000 and unicast["accept_pending"] == 100 and unicast["max_sessions"] == 64
+    assert get(config, "transport/link/tls/close_link_on_expiration") is True
+
+
+@pytest.mark.parametrize("name", (*CLIENTS, "dvrk-bridge.json5"))
+def test_every_client_verifies_the_routers_name_against_the_lab_ca(name):
+    tls = get(load(name), "transport/link/tls")
+    assert tls["verify_name_on_connect"] is True
+    assert tls["root_ca_certificate"] == "certs/ca.crt"
+
+
+def test_the_firewall_file_names_the_routers_port():
+    import re
+
+    rules = (ROOT / "deploy" / "firewall" / "wary-router.nft").read_text()
+    port = int(re.search(r"define WARY_PORT = (\d+)", rules).group(1))
+    for router in ROUTERS:
+        assert all(ep.endswith(f":{port}") for ep in get(load(router), "listen/endpoints"))
+    assert "ct count over" in rules and "limit rate over" in rules

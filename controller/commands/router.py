@@ -9,6 +9,12 @@ with 0 on SIGINT or SIGTERM after closing the session.
 Without ``--config`` the read-only admin space is turned on, as zenohd does by default; with a
 file, the file decides. In the shipped configuration the access control (default deny) also
 refuses remote queries on the admin space.
+
+Before it opens anything, the secret files the configuration names are checked
+(:func:`wary.controller.wire.session.check_secret_files`): the router's private key and a usrpwd
+``users.txt`` must be readable by their owner only, and ``users.txt`` must hold a ``user:password``
+line (an empty dictionary turns Zenoh's password check off); otherwise the command exits with
+status 2, naming the file and the fix.
 """
 
 from __future__ import annotations
