@@ -1,7 +1,7 @@
 """deploy/README.md's install steps, run as written, end with an arm that moves through the router
 (issue 18, finding 4 and "The install section, tested").
 
-The ``sh`` block under "Installing the services" is run by ``bash -e`` from the checkout with
+The ``sh`` block under "Installing the services" is run by ``bash -e`` from a copy of the checkout with
 every system path in it (``/etc/wary``, ``/opt/wary``, ``/var/lib/wary``, ``/etc/systemd/system``,
 ``/root``) moved into a temporary prefix. Stand-ins, because the real ones would change this
 machine: ``sudo`` runs the command as the current user (with ``-u``'s home for ``-H``),
@@ -31,6 +31,7 @@ import json
 import os
 import re
 import shlex
+import shutil
 import stat
 import subprocess
 import sys
@@ -108,6 +109,18 @@ if name == "chown":
 """
 
 
+def copy_of_checkout(dest: Path) -> Path:
+    """The checkout's files as they are now (tracked and untracked, not ignored) under ``dest``."""
+    files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                           cwd=ROOT, capture_output=True, check=True).stdout.decode().split("\0")
+    for name in filter(None, files):
+        source = ROOT / name
+        if source.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, dest / name)
+    return dest
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """Run the install block in a prefix; returns (prefix, the stand-ins' records)."""
@@ -135,7 +148,8 @@ def installed(tmp_path_factory):
     script.write_text("set -euo pipefail\n" + moved(block, prefix))
     env = {**os.environ, "PATH": f"{stubs}:{os.environ['PATH']}", "OPENBLAS_NUM_THREADS": "1"}
     env.pop("VIRTUAL_ENV", None)
-    done = subprocess.run(["bash", str(script)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    checkout = copy_of_checkout(prefix / "src")  # `pip install .` builds in the tree: not in ours
+    done = subprocess.run(["bash", str(script)], cwd=checkout, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, f"install block failed:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
     calls = [json.loads(line) for line in log.read_text().splitlines()]
     return prefix, calls
