@@ -84,7 +84,8 @@ def learn_campaign_model(out_dir) -> float:
 
 def summary(cases, runs, tol: float) -> dict:
     clear = [(c, r) for c, r in zip(cases, runs, strict=True) if not r["keepout"]]
-    misses = [c.index for c, r in clear if r["outcome"] != "arrived" or r["goal_error"] > tol]
+    missed = [c for c, r in clear if r["outcome"] != "arrived" or r["goal_error"] > tol]
+    misses = [c.index for c in missed]
     iso, crowd = [], []
     for c, r in clear:
         for i in range(len(c.classes) - (1 if c.near_goal else 0)):
@@ -94,6 +95,9 @@ def summary(cases, runs, tol: float) -> dict:
         "goals_clear": len(clear),
         "goal_misses_where_clear": len(misses),
         "missed_scenes": misses[:40],
+        "misses_without_an_obstacle_placed_near_the_goal": sum(not c.near_goal for c in missed),
+        "misses_nearest_obstacle_to_goal_mm": pct([np.min(np.linalg.norm(c.positions - c.goal, axis=1))
+                                                   for c in missed], 1000.0, 1),
         "goal_error_mm": pct([r["goal_error"] for _, r in clear], 1000.0),
         "arrival_after_nominal_s": pct([r["late"] for _, r in clear if r["late"] is not None]),
         "goals_within_reach_arrived": sum(r["reach"] > 0 and r["outcome"] == "arrived" for _, r in clear),
@@ -132,8 +136,15 @@ def main(argv=None) -> int:
         for c in cases:  # interleaved, so that the machine's load falls on both alike
             ours.append(evaluate(c, model, catalogue))
             base.append(evaluate(c, model, catalogue, fade=False))
-    moved = [abs(a - b) for c, r, q in zip(cases, ours, base, strict=True) if not r["keepout"]
-             for a, b in list(zip(r["clearances"], q["clearances"], strict=True))[: len(c.classes) - c.near_goal]]
+    moved, where = [], []
+    for c, r, q in zip(cases, ours, base, strict=True):
+        if r["keepout"]:
+            continue
+        for i in range(len(c.classes) - c.near_goal):
+            moved.append(abs(r["clearances"][i] - q["clearances"][i]))
+            where.append({"scene": c.index, "class": c.classes[i],
+                          "to_goal_mm": round(1000 * float(np.linalg.norm(c.positions[i] - c.goal)), 1)})
+    most = int(np.argmax(moved)) if moved else None
     curve_times = (1, 2, 3, 5, 10)
     curve = {f"{k}x": [] for k in curve_times}
     missed = [c for c, r in zip(cases, base, strict=True)
@@ -158,6 +169,8 @@ def main(argv=None) -> int:
         "baseline_misses_curve": {"scenes": len(missed),
                                   "goal_error_mm_by_time_allowed": {k: pct(v, 1000.0) for k, v in curve.items()}},
         "closest_approach_moved_by_fade_mm": pct(moved, 1000.0, 4),
+        "closest_approach_moved_most": None if most is None else {**where[most],
+                                                                  "moved_mm": round(1000 * moved[most], 4)},
         "plan_time_ratio_fade_over_baseline_p50": round(float(t_ours / t_base), 3),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(),
                     "load_average_1min": round(os.getloadavg()[0], 2)},
