@@ -8,7 +8,8 @@ acceleration in m/s^2; the model is the exact discretisation of a double integra
 * :mod:`.limits`       hard limits (acceleration, velocity, workspace box);
 * :mod:`.weights`      quadratic weights (tracking, velocity tracking, effort);
 * :mod:`.obstacle_set` the obstacle terms of one solve, in the solver's arrays;
-* :mod:`.path_frame`   the frame along the nominal path in which a class's covariance is learned.
+* :mod:`.path_frame`   the frame along the nominal path in which a class's covariance is learned;
+* :mod:`.arrival`      the arrival fade of the obstacle terms, the distance a term keeps, the arrival test.
 
 numpy (and numba kernels) in, numpy out. Imports :mod:`wary.controller.base` only.
 """
