@@ -75,6 +75,7 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
                          name="view") if view else None
     client = fx = None
     motions, outcomes, reasons = 0, {}, []
+    mcap_rate = view_started = None
     try:
         sim.start()
         ctl.start()
@@ -88,6 +89,7 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
             viewer.start()
             if not wait_until(lambda: "open Foxglove" in viewer.log_text(), 60):
                 raise RuntimeError("wary view did not start:\n" + viewer.log_text())
+            view_started = time.monotonic()
             fx = FoxgloveClient(view_port).start()
             if not wait_until(lambda: len(fx.channels) >= 4, 20):
                 raise RuntimeError(f"the WebSocket client got no channels ({fx.error})")
@@ -125,6 +127,8 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
         for p in (viewer, ctl, sim):
             if p is not None:
                 p.stop()
+                if p is viewer and view_started is not None and (Path(tmp.name) / "view.mcap").is_file():
+                    mcap_rate = (Path(tmp.name) / "view.mcap").stat().st_size / (time.monotonic() - view_started)
                 p.cleanup()
         tmp.cleanup()
     run = status["loop"]["run"]
@@ -166,6 +170,7 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
     }
     if seen is not None:
         out["websocket_messages"] = seen
+        out["mcap_kB_per_s"] = None if mcap_rate is None else round(mcap_rate / 1000, 2)
     return out
 
 

@@ -98,6 +98,7 @@ class ViewNode:
         self._stop = threading.Event()
         self._reward_dirty = False
         self._reward_at = -np.inf
+        self.last_field = None  # the last reward field sent (RewardGrid or RewardCloud)
         self._session = self.server = self.mcap = None
         try:
             try:
@@ -190,11 +191,11 @@ class ViewNode:
         labels = [o.label for o in near]
         positions = np.array([o.position for o in near], float).reshape(-1, 3)
         if self.model.dim == 2:
-            field = reward_grid(path, labels, positions, self.catalogue, self.Q)
-            self.channels.reward.log(grid_message(field, self.frame_id, wall))
+            self.last_field = reward_grid(path, labels, positions, self.catalogue, self.Q)
+            self.channels.reward.log(grid_message(self.last_field, self.frame_id, wall))
         else:
-            cloud = reward_cloud(path, labels, positions, self.catalogue, self.Q)
-            self.channels.reward.log(cloud_message(cloud, self.frame_id, wall))
+            self.last_field = reward_cloud(path, labels, positions, self.catalogue, self.Q)
+            self.channels.reward.log(cloud_message(self.last_field, self.frame_id, wall))
 
     def summary(self) -> dict:
         """What the view received and dropped, per input, and how many frames failed."""

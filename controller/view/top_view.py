@@ -45,7 +45,7 @@ def draw_top_view(out: str | Path, entities: Sequence[Entity], grid: RewardGrid 
                 w, h = MM * p.size[0], MM * p.size[1]
                 ax.add_patch(mpatches.Rectangle((x - w / 2, y - h / 2), w, h, color=c[:3], alpha=c[3], lw=0))
             elif p.kind == LINE and p.points is not None and len(p.points) > 1:
-                width = max(1.0, 2.5 * MM * p.thickness)
+                width = 1.0 + 0.3 * MM * p.thickness  # points; the shaft stays thin enough to see past
                 ax.plot(MM * p.points[:, 0], MM * p.points[:, 1], color=c[:3], alpha=c[3], lw=width,
                         solid_capstyle="round", label=e.id if e.id in ("plan", "nominal", "trail") else None)
             elif p.kind == TRIANGLES and p.points is not None:
