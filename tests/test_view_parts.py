@@ -1,4 +1,4 @@
-"""The view's parts without processes: scene state, entities, reward field, inbox drops, Foxglove messages, MCAP file."""
+"""The view's parts without processes: scene state, entities, reward field, inbox, Foxglove messages, MCAP file."""
 
 from __future__ import annotations
 
@@ -119,7 +119,8 @@ def test_the_trail_keeps_the_last_seconds_and_the_labels_follow_the_controllers_
     assert 19 <= len(trail) <= 21 and trail[-1][0] == pytest.approx(0.039)
     st.on_obstacles(resolve_obstacles([det("cat", [0, 0, -0.15], "cat_0")], catalogue))
     st.take_update(10.0)
-    st.on_status({"obstacles": [{"id": "cat_0", "clearance_m": 0.02}, {"id": 3}, "junk", {"id": "x", "clearance_m": "?"}]})
+    st.on_status({"obstacles": [{"id": "cat_0", "clearance_m": 0.02}, {"id": 3}, "junk",
+                                {"id": "x", "clearance_m": "?"}]})
     changed, _ = st.take_update(10.1)
     assert [e.id for e in changed] == ["obstacle/cat_0"] and changed[0].metadata["clearance_m"] == "0.02"
     st.on_status({"obstacles": [{"id": "cat_0", "clearance_m": 0.0203}]})  # less than a millimetre: no resend
@@ -192,7 +193,7 @@ def test_scene_updates_decode_with_the_schema_the_server_advertises(catalogue):
     st.on_obstacles(resolve_obstacles([det("chair", [0.05, 0, -0.15], "chair_1")], catalogue))
     st.on_plan(path([[0, 0, -0.15], [0.0011, 0.0002, -0.15], [0.003, 0.0005, -0.15]]), 0.0)
     st.on_pose([0, 0, -0.15], 0.0)
-    entities, gone = st.take_update(0.0)
+    entities, _ = st.take_update(0.0)
     msg = scene_update(entities, ["obstacle/old"], "PSM1_base", 1.7e9)
     schema = m.SceneUpdate.get_schema()
     decoded = protobuf_class_of(schema.name, schema.data).FromString(msg.encode())
