@@ -50,6 +50,7 @@ def test_wary_demo_reaches_the_goal_keeping_each_class_distance_without_collisio
                           capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "(given)" in proc.stdout and "time to goal" in proc.stdout and "latency p50" in proc.stdout
+    assert f"--model {planar_model_dir}, then open Foxglove on ws://localhost:8765" in proc.stdout  # the live view
     assert out.is_file() and out.stat().st_size > 10_000
     fig = json.loads(out.with_suffix(".json").read_text())
     assert fig["goal_error_m"] < 0.002

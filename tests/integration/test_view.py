@@ -292,3 +292,12 @@ def test_a_killed_view_leaves_a_readable_partial_log_and_a_restart_refuses_to_ov
     assert again.returncode == 2, again.stdout + again.stderr
     assert str(partial) in again.stderr and "--mcap" in again.stderr
     assert partial.stat().st_size == size and not mcap.exists()
+
+
+def test_wary_sim_prints_the_line_that_opens_the_view():
+    port = free_tcp_port()
+    proc = subprocess.run([sys.executable, "-m", "wary", "sim", "--listen", f"tcp/0.0.0.0:{port}", "--duration", "0.5"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (f"live view: wary view --connect tcp/127.0.0.1:{port}, then open Foxglove on ws://localhost:8765"
+            in proc.stdout)
