@@ -203,6 +203,16 @@ def test_run_help_quotes_service_settings_and_leaves_them_to_it(tmp_path):
     assert settings_from_args(build_parser().parse_args(["run", "--model", str(tmp_path)])) == s
 
 
+def test_view_help_quotes_view_settings():
+    from wary.controller.view.node import ViewSettings
+
+    s, p = ViewSettings(), sub_parser("view")
+    assert f"default {s.rate:g}" in help_of(p, "--rate")
+    assert f"default {s.trail_seconds:g}" in help_of(p, "--trail")
+    assert f"default {s.port}" in help_of(p, "--port") and f"default {s.host}" in help_of(p, "--host")
+    assert f"default {s.obstacles_key}" in help_of(p, "--obstacles-key")
+
+
 def test_sim_help_quotes_sim_config():
     from wary.sim.node import SimConfig
 
