@@ -75,7 +75,7 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
                          name="view") if view else None
     client = fx = None
     motions, outcomes, reasons = 0, {}, []
-    mcap_rate = view_started = None
+    mcap_rate = view_started = view_cpu = view_cpu0 = None
     try:
         sim.start()
         ctl.start()
@@ -89,7 +89,7 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
             viewer.start()
             if not wait_until(lambda: "open Foxglove" in viewer.log_text(), 60):
                 raise RuntimeError("wary view did not start:\n" + viewer.log_text())
-            view_started = time.monotonic()
+            view_started, view_cpu0 = time.monotonic(), cpu_seconds(viewer.proc.pid)  # after its start-up
             fx = FoxgloveClient(view_port).start()
             if not wait_until(lambda: len(fx.channels) >= 4, 20):
                 raise RuntimeError(f"the WebSocket client got no channels ({fx.error})")
@@ -119,6 +119,8 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
         status = client.fresh_status(3.0) or client.status
         sim_status = client.fresh_sim_status(3.0) or {}
         seen = {t: fx.count(t) for t in fx.channels} if fx is not None else None
+        if viewer is not None:
+            view_cpu = (cpu_seconds(viewer.proc.pid) - view_cpu0) / (time.monotonic() - view_started)
     finally:
         if fx is not None:
             fx.close()
@@ -171,7 +173,14 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
     if seen is not None:
         out["websocket_messages"] = seen
         out["mcap_kB_per_s"] = None if mcap_rate is None else round(mcap_rate / 1000, 2)
+        out["view_cpu_percent"] = round(100 * view_cpu, 1)  # of one core, wary view's own process
     return out
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far, s (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def median_of(runs: list[dict]) -> dict:

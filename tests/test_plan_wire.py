@@ -64,7 +64,7 @@ def test_the_plan_goes_out_at_20_hz_while_moving_with_h_plus_1_points_from_the_s
     loop.set_detections(scene_detections(scene, loop.frame))
     out = PlanOutbox("PSM1_base", 20.0)
     plans, nominals, commands = [], [], []
-    goals = (scene.goal, scene.start)
+    goals = (scene.goal, np.array(scene.goal) - [0.02, 0.0])  # the second goal: a short motion, its own nominal
     for goal in goals:
         loop.send_goal(goal)
         for _ in range(round(12.0 / 0.002)):

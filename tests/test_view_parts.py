@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -112,11 +110,12 @@ def test_the_scene_sends_what_changed_everything_every_refresh_and_deletes_what_
 
 def test_the_trail_keeps_the_last_seconds_and_the_labels_follow_the_controllers_clearances(catalogue):
     st = ViewState(catalogue, trail_seconds=1.0)
-    for k in range(40):  # 2 s at 20 Hz, 1 mm per step
-        st.on_pose([0.001 * k, 0, -0.15], 0.05 * k)
-        st.expire(0.05 * k)
+    for k in range(80):  # 2 s at 40 Hz, 1 mm per step: the trail takes a point every 50 ms at most
+        st.on_pose([0.001 * k, 0, -0.15], 0.025 * k)
+        st.expire(0.025 * k)
     trail = st.entities()["trail"].primitives[0].points
-    assert 19 <= len(trail) <= 21 and trail[-1][0] == pytest.approx(0.039)
+    assert 13 <= len(trail) <= 21 and 0.076 <= trail[-1][0] <= 0.079  # a point every 50-75 ms
+    assert 0.035 <= trail[-1][0] - trail[0][0] <= 0.040 + 1e-9  # the last second: 40 mm at 40 mm/s
     st.on_obstacles(resolve_obstacles([det("cat", [0, 0, -0.15], "cat_0")], catalogue))
     st.take_update(10.0)
     st.on_status({"obstacles": [{"id": "cat_0", "clearance_m": 0.02}, {"id": 3}, "junk",
@@ -136,7 +135,7 @@ def test_the_planar_reward_grid_is_lowest_at_the_obstacle_and_zero_tracking_cost
     Q = np.eye(2) * 1000.0
     g = reward_grid(nominal, ["cat"], cat, catalogue, Q)
     rows, cols = g.reward.shape
-    assert g.reward.dtype == np.float32 and rows * cols > 1000 and max(rows, cols) <= 121
+    assert g.reward.dtype == np.float32 and rows * cols > 1000 and max(rows, cols) <= 81
     assert g.origin[2] == pytest.approx(-0.15) and g.cell >= 0.002
     i, j = np.unravel_index(np.argmin(g.obstacle_reward), g.obstacle_reward.shape)
     centre = g.origin[:2] + (np.array([j, i]) + 0.5) * g.cell
@@ -245,17 +244,26 @@ def test_the_mcap_log_is_renamed_when_done_and_never_overwrites(tmp_path):
     assert log.close() == partial_path(late) and late.read_bytes() == b"someone else's"
 
 
-def test_wary_view_refuses_bad_options_with_exit_2_naming_them(tmp_path):
+def test_wary_view_refuses_bad_options_with_exit_2_naming_them(tmp_path, capsys):
+    import socket
+
+    from wary.controller.cli import main
+
     existing = tmp_path / "old.mcap"
     existing.write_bytes(b"keep me")
-    for args, named in ((["--port", "70000"], "--port"), (["--model", str(tmp_path)], "--model"),
-                        (["--port", "0", "--mcap", str(existing)], str(existing)),
-                        (["--rate", "0"], "--rate"), (["--obstacles-key", "a/*"], "--obstacles-key")):
-        proc = subprocess.run([sys.executable, "-m", "wary", "view", *args], capture_output=True, text=True,
-                              timeout=60)
-        assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
-        assert named in proc.stderr, (args, proc.stderr)
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        busy = str(taken.getsockname()[1])
+        for args, named in ((["--port", "70000"], "--port"), (["--model", str(tmp_path)], "--model"),
+                            (["--port", "0", "--mcap", str(existing)], str(existing)),
+                            (["--port", busy, "--mcap", str(tmp_path / "new.mcap")], "--port"),
+                            (["--rate", "0"], "--rate"), (["--obstacles-key", "a/*"], "--obstacles-key")):
+            assert main(["view", *args]) == 2, args
+            err = capsys.readouterr().err
+            assert "wary view: error:" in err and named in err, (args, err)
     assert existing.read_bytes() == b"keep me" and not partial_path(existing).exists()
+    assert not (tmp_path / "new.mcap").exists() and not partial_path(tmp_path / "new.mcap").exists()
 
 
 def test_the_hint_names_what_to_connect_to():

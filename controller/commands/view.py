@@ -33,6 +33,9 @@ def add_parser(sub) -> None:
     p.add_argument("--obstacles-key", metavar="KEY", help="perception key (default scene/obstacles)")
     p.add_argument("--rate", type=float, metavar="HZ", help="frames per second (default 30)")
     p.add_argument("--trail", type=float, metavar="S", help="length of the tip's trail, s (default 5)")
+    p.add_argument("--nice", type=int, default=10, metavar="N",
+                   help="lower the view's scheduling priority by N, so that beside the controller it yields the "
+                        "CPU (default %(default)s; 0 keeps it)")
     options.add_arm_options(p)
     options.add_duration_option(p, "exit by itself after S seconds")
     options.add_network_options(p)
@@ -62,6 +65,12 @@ def run(args: argparse.Namespace) -> int:
                                 obstacles_key=args.obstacles_key, rate=options.check_positive(args.rate, "--rate"),
                                 trail_seconds=options.check_positive(args.trail, "--trail")))
     duration = options.duration_from_args(args)
+    if not 0 <= args.nice <= 19:
+        raise InputError(f"expected 0 to 19, got {args.nice}", field="--nice")
+    if args.nice:
+        import os
+
+        os.nice(args.nice)
     node = ViewNode(settings, connect=args.connect, listen=args.listen, config_file=args.config)
     host = "localhost" if args.host in ("127.0.0.1", "localhost", "::1") else args.host
     print(f"wary view: open Foxglove on ws://{host}:{node.port}"

@@ -5,7 +5,7 @@ It subscribes to ``<arm>/measured_cp``, ``scene/obstacles`` (or ``obstacles_key`
 frame (``rate``, 30 Hz), sends what changed on the channels of :mod:`.foxglove_messages`:
 ``/tf`` for every new pose, ``/wary/scene`` (:mod:`.scene`), ``/wary/status`` for every status,
 and ``/wary/reward`` (:mod:`.reward`, given a model) when the nominal or the obstacles changed, at
-most once a second, and every ``reward_refresh`` (5 s) for viewers that connect later.
+most once a second, and every ``REWARD_REFRESH`` (10 s) for viewers that connect later.
 
 It publishes nothing on Zenoh, so it needs no right to ``put`` behind the hardened router (the
 operator's configuration, ``deploy/zenoh/operator.json5``, serves), and the controller does not
@@ -40,7 +40,7 @@ from wary.controller.wire import keys
 log = logging.getLogger("wary.view")
 
 REWARD_MIN_PERIOD = 1.0  # s between two reward fields at most
-REWARD_REFRESH = 5.0  # s: the field is sent again this often when nothing changed
+REWARD_REFRESH = 10.0  # s: the field is sent again this often when nothing changed
 FIELD_REACH = 0.5  # m: obstacles farther from the nominal's bounding box are left out of the field
 
 

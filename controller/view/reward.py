@@ -29,7 +29,7 @@ from wary.controller.problem.reward import nearest_on_path
 
 GRID_PAD = 0.03  # m around the nominal and the obstacles
 GRID_MIN_CELL = 0.002  # m
-GRID_MAX_CELLS = 120  # along the longer side
+GRID_MAX_CELLS = 80  # along the longer side (80 x 60 cells of two float32: 38 kB a field)
 CLOUD_SPACING = 0.004  # m
 CLOUD_MAX_HALF = 0.06  # m: the largest half side of an obstacle's lattice
 CLOUD_FLOOR = 0.05  # of the largest |weight|: fainter points are left out

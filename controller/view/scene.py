@@ -33,8 +33,9 @@ from wary.controller.view.entities import CUBE, CYLINDER, LINE, SPHERE, TEXT, TR
 from wary.controller.wire.codec import Detection, TimedPath
 
 PLAN_EXPIRES = 0.5  # s without a new plan: the plan is taken off the scene
-TRAIL_STEP = 5e-4  # m the tip moves before the trail gets a point
-TRAIL_PERIOD = 0.1  # s between two trail points when the tip is still (so old points age out)
+TRAIL_PERIOD = 0.05  # s between two trail points at least (the trail is sent again with each: 20 Hz at most)
+TRAIL_STEP = 2e-4  # m the tip moves before the trail gets a point ...
+TRAIL_STILL = 0.5  # s ... or this long while it is still (so that old points age out)
 LABEL_HEIGHT = 0.01  # m above an obstacle's top
 TOOL = ToolModel()  # the controller's tool: tip sphere and shaft
 
@@ -161,7 +162,8 @@ class ViewState:
         self.tip = p
         self._dirty.add("instrument")
         last = self.trail[-1] if self.trail else None
-        if last is None or np.linalg.norm(p - last[1]) >= TRAIL_STEP or now - last[0] >= TRAIL_PERIOD:
+        if last is None or (now - last[0] >= TRAIL_PERIOD and (np.linalg.norm(p - last[1]) >= TRAIL_STEP
+                                                               or now - last[0] >= TRAIL_STILL)):
             self.trail.append((now, p))
             self._dirty.add("trail")
 
