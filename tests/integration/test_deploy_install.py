@@ -16,7 +16,7 @@ a free one, the only change), and an operator with the installed ``operator.json
 (``wary move --home``) and sends a goal (``wary goal --wait``): the controller must drive the arm
 there through the access control. The records show that each key went to its own service's user.
 
-The two tests that install take 3-5 minutes on the 2-core development machine (``pip install``,
+The two tests that install take 4-7 minutes on the 2-core development machine (``pip install``,
 then numba compiles every kernel of the fresh copy for ``wary learn`` and again for ``wary run``),
 so they run only with ``WARY_INSTALL_TEST=1`` (``make test`` stays under its 10 minutes)::
 
