@@ -69,6 +69,8 @@ def setup(tmp_path_factory):
             "cp": Inbox(session, keys.key("PSM1", keys.MEASURED_CP)),
             "sim": Inbox(session, keys.key("PSM1", keys.SIM_STATUS)),
             "ctl": Inbox(session, keys.key(None, keys.CONTROLLER_STATUS)),
+            "plan": Inbox(session, keys.key(None, keys.CONTROLLER_PLAN)),
+            "nominal": Inbox(session, keys.key(None, keys.CONTROLLER_NOMINAL)),
         }
         assert wait_until(lambda: len(view["cp"]) > 0, 60.0), procs[-1].log_text()
         yield {"root": root, "impostor": impostor, "ep": ep, "session": session, "procs": procs, **view}
@@ -123,6 +125,9 @@ def test_the_controller_identity_drives_the_arm_to_an_operators_goal(setup):
     assert wait_until(lambda: controller_status(setup)["state"] == "holding", 5.0), controller_status(setup)
     assert np.linalg.norm(position(setup) - goal) < 2e-3, position(setup)
     assert servo_received(setup) > before
+    # the controller's plan and nominal cross the router to the operator (only controller may put them)
+    assert len(setup["plan"]) > 0 and len(setup["nominal"]) == 1
+    assert codec.decode_path(setup["plan"].last()).frame_id == "PSM1_base"
     ctl.cleanup()
     setup["procs"].remove(ctl)
 

@@ -200,6 +200,33 @@ def test_only_an_operator_sets_the_controller_goal(pki, mtls_router, sessions):
         goals.sub.undeclare()
 
 
+@pytest.mark.parametrize("topic", [keys.CONTROLLER_PLAN, keys.CONTROLLER_NOMINAL])
+def test_only_the_controller_identity_publishes_the_plan_and_the_nominal(pki, mtls_router, sessions, topic):
+    key = keys.key(None, topic)
+    received = Inbox(sessions["operator"], key)
+    ep = f"tls/127.0.0.1:{mtls_router}"
+    # an arm and a second operator (a session's own puts reach its own subscribers locally)
+    others = [open_in(pki, client_config(name, pki, ep)) for name in ("sim", "operator")]
+    try:
+        settle()
+
+        def path(x: float) -> bytes:
+            return codec.encode_path(codec.TimedPath([[x, 0.0, -0.1]], [time.time()], stamp=time.time(),
+                                                     frame_id="PSM1_base"))
+
+        for s in (sessions["intruder"], *others):
+            s.put(key, path(0.0), **BLOCK)
+        sessions["controller"].put(key, path(0.01), **BLOCK)
+        assert wait_until(lambda: len(received) >= 1, 5.0)
+        settle()
+        assert len(received) == 1
+        assert codec.decode_path(received.last()).positions[0, 0] == pytest.approx(0.01)
+    finally:
+        for s in others:
+            s.close()
+        received.sub.undeclare()
+
+
 def test_an_unknown_identity_receives_nothing(sessions, watch):
     spy = Inbox(sessions["intruder"], MEASURED_CP)
     n = len(watch.cp)
