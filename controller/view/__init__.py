@@ -10,7 +10,8 @@ Modules: :mod:`.entities` (scene entities as plain data), :mod:`.colours`, :mod:
 view shows, from what it received: pure), :mod:`.reward` (the reward field: numpy),
 :mod:`.inputs` (the wire: decoding, drops), :mod:`.foxglove_messages` (entities -> foxglove
 messages), :mod:`.mcap_file` (the atomic MCAP file), :mod:`.top_view` (a matplotlib top view of
-the same entities), :mod:`.node` (the process).
+the same entities), :mod:`.node` (the process), :mod:`.hint` (the line that tells a user how to
+open the view; standard library only).
 
 Layer: beside the service and the simulator. It may import the client, planning and the layers
 below them (model, obstacles, obstacle classes, geometry, wire, base); never the service, the
