@@ -156,6 +156,14 @@ def test_the_3d_reward_cloud_surrounds_each_obstacle_within_its_reach(catalogue)
     assert near.max() < 0.07 and np.all(c.obstacle_reward < 0) and np.all(c.reward <= c.obstacle_reward + 1e-6)
     empty = reward_cloud(nominal, [], np.zeros((0, 3)), catalogue, np.eye(3))
     assert len(empty.points) == 0
+    import foxglove.messages as m
+    from wary.controller.view.foxglove_messages import cloud_message
+
+    schema = m.PointCloud.get_schema()
+    msg = protobuf_class_of(schema.name, schema.data).FromString(cloud_message(c, "PSM1_base", 1.7e9).encode())
+    assert [f.name for f in msg.fields] == ["x", "y", "z", "reward", "obstacle_reward"] and msg.point_stride == 20
+    data = np.frombuffer(msg.data, "<f4").reshape(-1, 5)
+    assert np.allclose(data[:, :3], c.points, atol=1e-7) and np.array_equal(data[:, 4], c.obstacle_reward)
 
 
 # ---------------------------------------------------------------------------------------------- the inbox
