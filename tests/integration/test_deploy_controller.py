@@ -110,26 +110,28 @@ def run_controller(setup, cwd) -> WaryProcess:
 
 def test_the_controller_identity_drives_the_arm_to_an_operators_goal(setup):
     ctl = run_controller(setup, setup["root"])
-    assert wait_until(lambda: controller_status(setup) is not None, 90.0), ctl.log_text()
-    start = to_base(np.array([0.0, 0.0]), ORIGIN)[0]
-    goal = to_base(np.array([0.05, 0.04]), ORIGIN)[0]
-    move_to(setup, start)
-    assert wait_until(lambda: controller_status(setup)["arm_problem"] == "", 10.0), controller_status(setup)
-    before = servo_received(setup)
-    # the operator's tool: wary goal with the shipped operator configuration (mTLS, its certificate)
-    done = subprocess.run([sys.executable, "-m", "wary", "goal", *(f"{v:.6f}" for v in goal), "--wait", "--json",
-                           "--timeout", "60", "--config", str(DEPLOY / "operator.json5"), "--connect", setup["ep"]],
-                          cwd=setup["root"], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, (done.stdout, done.stderr, ctl.log_text()[-2000:])
-    assert json.loads(done.stdout)["state"] == "holding", done.stdout
-    assert wait_until(lambda: controller_status(setup)["state"] == "holding", 5.0), controller_status(setup)
-    assert np.linalg.norm(position(setup) - goal) < 2e-3, position(setup)
-    assert servo_received(setup) > before
-    # the controller's plan and nominal cross the router to the operator (only controller may put them)
-    assert len(setup["plan"]) > 0 and len(setup["nominal"]) == 1
-    assert codec.decode_path(setup["plan"].last()).frame_id == "PSM1_base"
-    ctl.cleanup()
-    setup["procs"].remove(ctl)
+    try:
+        assert wait_until(lambda: controller_status(setup) is not None, 90.0), ctl.log_text()
+        start = to_base(np.array([0.0, 0.0]), ORIGIN)[0]
+        goal = to_base(np.array([0.05, 0.04]), ORIGIN)[0]
+        move_to(setup, start)
+        assert wait_until(lambda: controller_status(setup)["arm_problem"] == "", 10.0), controller_status(setup)
+        before = servo_received(setup)
+        # the operator's tool: wary goal with the shipped operator configuration (mTLS, its certificate)
+        done = subprocess.run([sys.executable, "-m", "wary", "goal", *(f"{v:.6f}" for v in goal), "--wait", "--json",
+                               "--timeout", "60", "--config", str(DEPLOY / "operator.json5"), "--connect", setup["ep"]],
+                              cwd=setup["root"], capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, (done.stdout, done.stderr, ctl.log_text()[-2000:])
+        assert json.loads(done.stdout)["state"] == "holding", done.stdout
+        assert wait_until(lambda: controller_status(setup)["state"] == "holding", 5.0), controller_status(setup)
+        assert np.linalg.norm(position(setup) - goal) < 2e-3, position(setup)
+        assert servo_received(setup) > before
+        # the controller's plan and nominal cross the router to the operator (only controller may put them)
+        assert len(setup["plan"]) > 0 and len(setup["nominal"]) == 1
+        assert codec.decode_path(setup["plan"].last()).frame_id == "PSM1_base"
+    finally:  # a failure here must not leave it publishing into the next test
+        ctl.cleanup()
+        setup["procs"].remove(ctl)
 
 
 def test_the_controller_service_with_another_certificate_gets_nothing_through(setup):
