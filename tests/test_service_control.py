@@ -129,9 +129,10 @@ def test_a_planned_collision_is_a_protective_stop_that_resumes_when_clear(planar
     loop.send_goal(goal)
     loop.run(1.0)
     here = loop.path[-1]
-    ahead = here + 0.03 * (goal - here) / np.linalg.norm(goal - here)
-    # a chair detected as a 5 cm box right in front of the tool: its keep-out (box + 3 mm margin +
-    # 4 mm tip) reaches past the tool, so no plan from here can be clear
+    ahead = here + 0.012 * (goal - here) / np.linalg.norm(goal - here)
+    # a chair right in front of the tool: the planar examples' chair is a 1 cm-radius leg, so its
+    # keep-out (leg + 3 mm margin + 4 mm tip = 17 mm from its centre) reaches past the tool, and no
+    # plan from here can be clear
     big = Detection("chair", loop.frame.to_base(ahead), np.full(3, 0.05), id="chair_0")
     loop.set_detections([big])
     loop.step()
