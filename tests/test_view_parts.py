@@ -147,6 +147,29 @@ def test_the_planar_reward_grid_is_lowest_at_the_obstacle_and_zero_tracking_cost
     assert np.all(lo <= nominal[:, :2].min(axis=0)) and np.all(hi >= nominal[:, :2].max(axis=0))
 
 
+def test_the_field_is_wary_plots_within_the_nominals_resampling(catalogue):
+    from wary.controller.planning.field import reward_field
+    from wary.controller.view.reward import PATH_SPACING, field_at, field_terms
+
+    t = np.linspace(0, 1, 40)
+    nominal = np.column_stack([0.1 * t, 0.03 * np.sin(3 * t)])  # curved, unevenly long segments
+    obs = np.array([[0.05, 0.02], [0.02, -0.01]])
+    terms, _ = field_terms(["cat", "chair"], obs, catalogue, nominal)
+    xs, ys = np.linspace(-0.03, 0.13, 41), np.linspace(-0.05, 0.07, 31)
+    Q = np.diag([2000.0, 2000.0])  # isotropic: the nearest sample is then never cheaper than the foot
+    exact = reward_field(xs, ys, nominal, Q, terms)
+    X, Y = np.meshgrid(xs, ys)
+    reward, obstacle = field_at(np.column_stack([X.ravel(), Y.ravel()]), nominal, Q, terms)
+    tracking_exact = exact - reward_field(xs, ys, nominal, np.zeros((2, 2)), terms)
+    tracking = (reward - obstacle).reshape(X.shape)
+    # the nearest sample is at most half a spacing along the path from the foot of the perpendicular
+    dist = np.sqrt(-tracking_exact / 2000.0)
+    bound = 2000.0 * ((dist + PATH_SPACING / 2) ** 2 - dist**2)
+    assert np.all(tracking <= tracking_exact + 1e-12) and np.all(tracking >= tracking_exact - bound - 1e-9)
+    assert np.abs(tracking - tracking_exact).max() > 0  # they differ: not a function compared with itself
+    assert np.allclose(obstacle.reshape(X.shape), exact - tracking_exact)
+
+
 def test_the_3d_reward_cloud_surrounds_each_obstacle_within_its_reach(catalogue):
     nominal = np.column_stack([np.linspace(0, 0.1, 51), np.zeros(51), np.full(51, -0.15)])
     obs = np.array([[0.05, 0.02, -0.15], [0.02, -0.03, -0.14]])

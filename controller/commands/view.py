@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
                    help="the controller's model: its obstacle classes and reward field (default: built-in classes, "
                         "no reward field)")
     p.add_argument("--obstacles-key", metavar="KEY", help="perception key (default scene/obstacles)")
-    p.add_argument("--rate", type=float, metavar="HZ", help="frames per second (default 30)")
+    p.add_argument("--rate", type=float, metavar="HZ", help="frames per second (default 20)")
     p.add_argument("--trail", type=float, metavar="S", help="length of the tip's trail, s (default 5)")
     p.add_argument("--nice", type=int, default=10, metavar="N",
                    help="lower the view's scheduling priority by N, so that beside the controller it yields the "

@@ -2,7 +2,7 @@
 
 It subscribes to ``<arm>/measured_cp``, ``scene/obstacles`` (or ``obstacles_key``),
 ``controller/status``, ``controller/plan`` and ``controller/nominal`` (:mod:`.inputs`) and, every
-frame (``rate``, 30 Hz), sends what changed on the channels of :mod:`.foxglove_messages`:
+frame (``rate``, 20 Hz), sends what changed on the channels of :mod:`.foxglove_messages`:
 ``/tf`` for every new pose, ``/wary/scene`` (:mod:`.scene`), ``/wary/status`` for every status,
 and ``/wary/reward`` (:mod:`.reward`, given a model) when the nominal or the obstacles changed, at
 most once a second, and every ``REWARD_REFRESH`` (10 s) for viewers that connect later.
@@ -64,7 +64,7 @@ class ViewSettings:
     port: int = DEFAULT_PORT
     model_dir: str | None = None
     mcap: str | None = None
-    rate: float = 30.0
+    rate: float = 20.0
     trail_seconds: float = 5.0
     refresh: float = 2.0
 

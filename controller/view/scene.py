@@ -213,37 +213,46 @@ class ViewState:
 
     # -------------------------------------------------------------------------------- output
 
-    def entities(self) -> dict[str, Entity]:
-        """Every entity the scene holds now, by id."""
-        out: dict[str, Entity] = {}
-        if self.tip is not None:
-            out["instrument"] = instrument_entity(self.tip, self.tool)
-        for o in self.obstacles:
-            e = obstacle_entity(o, self.clearances.get(o.id))
-            out[e.id] = e
-        if self.plan is not None:
-            out["plan"] = path_entity("plan", self.plan.positions, colours.PLAN, 0.002, {
+    def ids(self) -> list[str]:
+        """The ids of every entity the scene holds now."""
+        out = ["instrument"] if self.tip is not None else []
+        out += [f"obstacle/{o.id}" for o in self.obstacles]
+        out += [i for i, x in (("plan", self.plan), ("nominal", self.nominal)) if x is not None]
+        return out + (["trail"] if len(self.trail) >= 2 else [])
+
+    def entity(self, entity_id: str) -> Entity:
+        """The entity ``entity_id`` (one of :meth:`ids`) as it is now."""
+        if entity_id == "instrument":
+            return instrument_entity(self.tip, self.tool)
+        if entity_id.startswith("obstacle/"):
+            o = next(o for o in self.obstacles if f"obstacle/{o.id}" == entity_id)
+            return obstacle_entity(o, self.clearances.get(o.id))
+        if entity_id == "plan":
+            return path_entity("plan", self.plan.positions, colours.PLAN, 0.002, {
                 "stamp": repr(float(self.plan.stamp)), "points": str(len(self.plan.positions)),
                 "dt_s": f"{_step(self.plan):.6g}"})
-        if self.nominal is not None:
-            out["nominal"] = path_entity("nominal", self.nominal.positions, colours.NOMINAL, 0.003, {
-                "stamp": repr(float(self.nominal.stamp)), "points": str(len(self.nominal.positions)),
-                "duration_s": f"{float(self.nominal.stamps[-1] - self.nominal.stamps[0]):.6g}"
-                if len(self.nominal.stamps) else "0"})
-        if len(self.trail) >= 2:
-            out["trail"] = path_entity("trail", np.array([p for _, p in self.trail]), colours.TRAIL, 0.0015,
-                                       {"seconds": f"{self.trail_seconds:g}"})
-        return out
+        if entity_id == "nominal":
+            n = self.nominal
+            return path_entity("nominal", n.positions, colours.NOMINAL, 0.003, {
+                "stamp": repr(float(n.stamp)), "points": str(len(n.positions)),
+                "duration_s": f"{float(n.stamps[-1] - n.stamps[0]) if len(n.stamps) else 0.0:.6g}"})
+        return path_entity("trail", np.array([p for _, p in self.trail]), colours.TRAIL, 0.0015,
+                           {"seconds": f"{self.trail_seconds:g}"})
+
+    def entities(self) -> dict[str, Entity]:
+        """Every entity the scene holds now, by id."""
+        return {i: self.entity(i) for i in self.ids()}
 
     def take_update(self, now: float) -> tuple[list[Entity], list[str]]:
         """The entities that changed since the last call (all of them every ``refresh`` s) and the ids deleted."""
-        everything = self.entities()
+        ids = self.ids()
         if now >= self._next_full:
             self._next_full = now + self.refresh
-            changed = list(everything.values())
+            changed = [self.entity(i) for i in ids]
         else:
-            changed = [everything[i] for i in sorted(self._dirty) if i in everything]
-        gone = sorted(self._gone - set(everything))
+            held = set(ids)
+            changed = [self.entity(i) for i in sorted(self._dirty) if i in held]
+        gone = sorted(self._gone - set(ids))
         self._dirty.clear()
         self._gone.clear()
         return changed, gone
