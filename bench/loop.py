@@ -25,6 +25,10 @@ the three in turn, to spread the machine's other load over them):
 * ``view``: the same with ``wary view --model ... --mcap ...`` running and a Foxglove WebSocket
   client (``tests/support/foxglove_client.py``) subscribed to every channel it serves.
 
+``phases`` holds the median over the rounds, ``spread`` (with ``--rounds`` > 1) the largest over
+the smallest value of each figure over the rounds of a phase: how much two runs of the same thing
+differ on this machine, the noise the ratios between phases are to be read against.
+
 Opt out (CI, a loaded machine) with ``WARY_SKIP_LOOP_BENCH=1``: it then prints ``{"skipped": ...}``.
 
     python bench/loop.py [--seconds 60] [--cache-dir DIR] [--compare [--rounds N]]
@@ -188,6 +192,15 @@ def median_of(runs: list[dict]) -> dict:
     return {k: float(np.median([r[k] for r in runs if r[k] is not None])) for k in COMPARED}
 
 
+def spread_of(runs: list[dict]) -> dict:
+    """Largest over smallest of each compared figure over the rounds of one phase: the noise between runs."""
+    out = {}
+    for k in COMPARED:
+        v = [r[k] for r in runs if r[k] is not None]
+        out[k] = round(max(v) / min(v), 3) if v and min(v) > 0 else None
+    return out
+
+
 def ratios(a: dict, b: dict) -> dict:
     """Figure of ``a`` over the same figure of ``b`` (1.0: the same)."""
     return {k: round(a[k] / b[k], 3) if b[k] else None for k in COMPARED}
@@ -221,6 +234,7 @@ def main() -> int:
         "ratios": {"plan_vs_no_plan": ratios(medians["plan"], medians["no_plan"]),
                    "view_vs_plan": ratios(medians["view"], medians["plan"]),
                    "view_vs_no_plan": ratios(medians["view"], medians["no_plan"])},
+        "spread": {p: spread_of(r) for p, r in runs.items()} if args.rounds > 1 else None,
         "runs": runs,
         "seconds_per_phase": args.seconds,
         "rounds": args.rounds,
