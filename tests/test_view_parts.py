@@ -289,8 +289,10 @@ def test_wary_view_refuses_bad_options_with_exit_2_naming_them(tmp_path, capsys)
         for args, named in ((["--port", "70000"], "--port"), (["--model", str(tmp_path)], "--model"),
                             (["--port", "0", "--mcap", str(existing)], str(existing)),
                             (["--port", busy, "--mcap", str(tmp_path / "new.mcap")], "--port"),
-                            (["--rate", "0"], "--rate"), (["--obstacles-key", "a/*"], "--obstacles-key")):
-            assert main(["view", *args]) == 2, args
+                            (["--rate", "0"], "--rate"), (["--obstacles-key", "a/*"], "--obstacles-key"),
+                            (["--nice", "25"], "--nice")):
+            # --nice 0: in this process, the default would lower the test run's own priority
+            assert main(["view", "--nice", "0", *args]) == 2, args
             err = capsys.readouterr().err
             assert "wary view: error:" in err and named in err, (args, err)
     assert existing.read_bytes() == b"keep me" and not partial_path(existing).exists()

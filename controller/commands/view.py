@@ -41,10 +41,29 @@ def add_parser(sub) -> None:
     options.add_network_options(p)
 
 
+def lower_priority(by: int) -> None:
+    """Lower every thread of this process by ``by`` nice levels (a new thread inherits its creator's;
+    the ones that modules started at import time are lowered here too)."""
+    import os
+
+    for tid in os.listdir("/proc/self/task") if os.path.isdir("/proc/self/task") else [0]:
+        try:
+            tid = int(tid)
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + by))
+        except (OSError, ValueError):
+            pass
+
+
 def run(args: argparse.Namespace) -> int:
     import json
     import logging
     from pathlib import Path
+
+    if not 0 <= args.nice <= 19:
+        from wary.controller.base.errors import InputError
+
+        raise InputError(f"expected 0 to 19, got {args.nice}", field="--nice")
+    lower_priority(args.nice)  # before the imports and the threads that come with them
 
     from wary.controller.base.errors import InputError
     from wary.controller.view.node import ViewNode, ViewSettings
@@ -65,12 +84,6 @@ def run(args: argparse.Namespace) -> int:
                                 obstacles_key=args.obstacles_key, rate=options.check_positive(args.rate, "--rate"),
                                 trail_seconds=options.check_positive(args.trail, "--trail")))
     duration = options.duration_from_args(args)
-    if not 0 <= args.nice <= 19:
-        raise InputError(f"expected 0 to 19, got {args.nice}", field="--nice")
-    if args.nice:
-        import os
-
-        os.nice(args.nice)
     node = ViewNode(settings, connect=args.connect, listen=args.listen, config_file=args.config)
     host = "localhost" if args.host in ("127.0.0.1", "localhost", "::1") else args.host
     print(f"wary view: open Foxglove on ws://{host}:{node.port}"
