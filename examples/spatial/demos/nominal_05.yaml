@@ -1,0 +1,3 @@
+trajectory: nominal_05.csv
+frame: PSM1_base
+obstacles: []
