@@ -5,8 +5,9 @@ behaviour (:mod:`.arm`); the inbox of decoded commands with its Zenoh callbacks 
 (:mod:`.inbox`); the publishers (:mod:`.publishers`); the diagnostics document on
 ``<arm>/sim/status`` (:mod:`.diagnostics`); the paced loop on the main thread (:mod:`.loop`):
 physics at 1 kHz, ``measured_cp``/``measured_js``/``setpoint_cp`` at ``rate`` Hz,
-``operating_state`` on change and at 1 Hz, ``scene/obstacles`` on change and at 10 Hz, and
-diagnostics at 1 Hz.
+``operating_state`` on change and at 1 Hz (and as the answer to a query on its key, so that a
+client started later need not wait for the next one), ``scene/obstacles`` on change and at 10 Hz,
+and diagnostics at 1 Hz.
 
 A scene whose section has a simulator rig (:mod:`.rigs`) gets the rig's node extension: its own
 publishers and subscribers (declared through a :class:`~.rigs.RigContext`), its messages published
@@ -144,6 +145,8 @@ class SimNode:
         self._declare_subscriber(keys.SERVO_CP, self.inbox.on_servo_cp)
         self._declare_subscriber(keys.MOVE_CP, self.inbox.on_move_cp)
         self._declare_subscriber(keys.STATE_COMMAND, self.inbox.on_state_command)
+        # a client that starts after the simulator asks for the state instead of waiting up to 1 s for it
+        self._subs.append(self._session.declare_queryable(self.key(keys.OPERATING_STATE), self._on_state_query))
         self.extension.open()
         log.info(
             "serving %s on %s (measured_cp at %g Hz), state %s",
@@ -152,6 +155,13 @@ class SimNode:
             self.cfg.rate,
             self.arm.state,
         )
+
+    def _on_state_query(self, query) -> None:
+        """Answer a query on ``<arm>/operating_state`` with the arm's state now (a Zenoh callback: never raises)."""
+        try:
+            query.reply(query.key_expr, Publishers.state_payload(self.arm.status()))
+        except Exception as exc:
+            log.debug("operating_state query not answered: %s", exc)
 
     # ------------------------------------------------------------------------------ loop
 

@@ -63,11 +63,14 @@ class Publishers:
         )
         self._pubs[keys.SETPOINT_CP].put(self._pose(q_set, stamp))
 
+    @staticmethod
+    def state_payload(s: Status) -> bytes:
+        """An ``operating_state`` of ``s``, stamped now: what :meth:`state` publishes and a query is answered."""
+        return codec.encode_operating_state(codec.OperatingState(s.state, s.is_homed, s.is_busy, time.time(), ""))
+
     def state(self, s: Status) -> None:
         """``operating_state``."""
-        self._pubs[keys.OPERATING_STATE].put(
-            codec.encode_operating_state(codec.OperatingState(s.state, s.is_homed, s.is_busy, time.time(), ""))
-        )
+        self._pubs[keys.OPERATING_STATE].put(self.state_payload(s))
 
     def obstacles(self, layout: SceneLayout, positions: np.ndarray, ids: list[str]) -> None:
         """``scene/obstacles``: every obstacle of ``layout`` at ``positions`` (n, 3) m, with its detection id."""

@@ -11,7 +11,7 @@ from wary.controller.commands.stop_signals import on_stop_signals
 # defaults; the ones the help quotes are checked against it by the tests (tests/test_cli_options.py).
 FLAGS = {f: "--" + f.replace("_", "-") for f in (
     "arm", "namespace", "rate", "horizon", "max_iter", "plane_origin", "servo_lag", "adapt_lag", "max_servo_lag",
-    "filter_time", "stale_after", "goal_tolerance", "obstacles_key", "collision_window", "plan_rate")}
+    "filter_time", "stale_after", "goal_tolerance", "obstacles_key", "collision_window", "plan_rate", "arm_wait")}
 
 
 def add_parser(sub) -> None:
@@ -46,6 +46,9 @@ def add_parser(sub) -> None:
                    help="a planned contact this soon is a protective stop, s (default 0.2; >= H dt: the whole horizon)")
     p.add_argument("--plan-rate", type=float, metavar="HZ",
                    help="controller/plan messages per second while moving (default 20; 0: no plan or nominal)")
+    p.add_argument("--arm-wait", type=float, metavar="S",
+                   help="hold a goal that arrives before the arm's first measured_cp and operating_state this long "
+                        "for them, then reject it, s (default 2)")
     p.add_argument("--realtime", action="store_true",
                    help="run with real-time priority (SCHED_FIFO; needs root or CAP_SYS_NICE)")
     options.add_duration_option(p, "exit by itself after S seconds")

@@ -16,6 +16,16 @@ What the controller (:mod:`.control`) is told besides the samples:
 * ``clock_jump`` is the newest confirmed clock jump of an arm stream (``measured_cp``,
   ``operating_state``): a motion in progress stops on a new one.
 
+**Goals before the arm is known.** A goal that arrives before the arm's first ``measured_cp`` and
+``operating_state`` (a controller just started; the arm publishes its state at 1 Hz) is held back
+from the loop (:meth:`Inbox.snapshot`) until both have arrived and ``measured_cp`` has been
+streaming for :data:`ARM_SETTLE` s without a gap longer than ``late_after`` (an arm that has just
+come up, like ``wary sim``, sends a first pose and then stalls for most of a second while it warms
+up: a motion started on that first pose would stop on a stale state), then handed over as if it had
+just arrived; after ``arm_wait`` seconds it is handed over anyway, and the controller rejects it
+with the missing input as the reason. While held it is shown in the status
+(``inputs.goal.waiting``).
+
 A confirmed jump on ``controller/goal`` or ``scene/obstacles`` is only counted and reported.
 """
 
@@ -48,6 +58,7 @@ MEASURED_CP, OPERATING_STATE, OBSTACLES, GOAL = "measured_cp", "operating_state"
 TOPICS = (MEASURED_CP, OPERATING_STATE, OBSTACLES, GOAL)
 ARM_TOPICS = (MEASURED_CP, OPERATING_STATE)
 WARN_PERIOD = 1.0  # s between drop warnings per topic and reason
+ARM_SETTLE = 0.2  # s of a steady measured_cp stream before a held goal is handed over
 
 #: consecutive samples on a new clock that confirm a jump, per topic: a few 2 ms samples of the
 #: arm's pose; two of the sparse ones (operating_state at 1 Hz, obstacles at 10 Hz, goals)
@@ -73,11 +84,18 @@ class Inbox:
     frame_id: the arm's base frame name (``PSM1_base``); poses in another frame are dropped.
     keys: topic -> Zenoh key, for the log messages.
     options: the stamp filters' parameters.
+    arm_wait: s a goal is held for the arm's first ``measured_cp`` and ``operating_state`` (see the module doc).
     """
 
-    def __init__(self, frame_id: str, keys: dict[str, str] | None = None, options: FreshnessOptions | None = None):
+    def __init__(self, frame_id: str, keys: dict[str, str] | None = None, options: FreshnessOptions | None = None,
+                 arm_wait: float = 2.0):
         opt = options or FreshnessOptions()
         self.frame_id = frame_id
+        self.arm_wait = float(arm_wait)
+        self._gap = opt.late_after  # s: a longer silence of measured_cp restarts its steady stream
+        self._steady_since: float | None = None  # arrival of the first measured_cp of the current steady stream
+        self._released: GoalSample | None = None  # the newest goal handed to the loop
+        self._waiting: dict | None = None  # the goal held for the arm's first state, for the status
         self.keys = keys or {t: t for t in TOPICS}
         self.received = Counters(TOPICS)
         self.dropped = Counters(TOPICS)
@@ -152,6 +170,8 @@ class Inbox:
             return None
         def store() -> None:
             self.pose_seq += 1
+            if self._pose is None or arrival - self._pose.arrival > self._gap:
+                self._steady_since = arrival
             self._pose = PoseSample(msg.position, msg.orientation, msg.stamp, arrival, self.pose_seq)
 
         if not self._filtered(MEASURED_CP, msg.stamp, arrival, store):
@@ -216,8 +236,37 @@ class Inbox:
 
     # ------------------------------------------------------------------------------ the loop's side
 
-    def snapshot(self) -> Inputs:
-        """The newest sample of every input, with the streams' doubts and the newest arm clock jump."""
+    @property
+    def arm_state_missing(self) -> bool:
+        """True until the first valid ``operating_state`` (the node asks the arm for it meanwhile)."""
+        return self._arm is None
+
+    def _goal_for_loop(self, now: float | None) -> GoalSample | None:
+        """The goal the loop may see at ``now`` (s, monotonic; None: any goal at once); under the lock."""
+        goal = self._goal
+        if goal is None or goal is self._released:
+            return self._released
+        steady = (self._pose is not None and now is not None and now - self._pose.arrival <= self._gap
+                  and now - self._steady_since >= ARM_SETTLE)
+        missing = [t for t, ok in ((MEASURED_CP, steady), (OPERATING_STATE, self._arm is not None)) if not ok]
+        if not missing or now is None or now - goal.arrival >= self.arm_wait:
+            self._released, self._waiting = goal, None
+            return goal
+        if self._waiting is None:
+            log.info("goal %s held until the arm's first %s (at most %g s)",
+                     [round(float(v), 4) for v in goal.position],
+                     " and ".join(self.keys.get(t, t) for t in missing), self.arm_wait)
+        self._waiting = {"position": [round(float(v), 6) for v in goal.position],
+                         "waiting_for": [self.keys.get(t, t) for t in missing],
+                         "waited_s": round(now - goal.arrival, 3), "arm_wait_s": self.arm_wait}
+        return self._released
+
+    def snapshot(self, now: float | None = None) -> Inputs:
+        """The newest sample of every input, with the streams' doubts and the newest arm clock jump.
+
+        ``now`` (s, monotonic): a goal that arrived before the arm's first state is held until then
+        (at most ``arm_wait``, see the module doc); without it every goal is handed over at once.
+        """
         with self._lock:
             obstacle_doubt = self.filters[OBSTACLES].doubt()
             if self._malformed_obstacles:
@@ -227,7 +276,7 @@ class Inbox:
             else:
                 problem = ""
             arm_doubt = self.filters[OPERATING_STATE].doubt()
-            return Inputs(self._pose, self._arm, self._obstacles, self._goal, not problem,
+            return Inputs(self._pose, self._arm, self._obstacles, self._goal_for_loop(now), not problem,
                           arm_doubt=f"{self.keys[OPERATING_STATE]} in doubt: {arm_doubt}" if arm_doubt else "",
                           perception_problem=problem, clock_jump=self._clock_jump)
 
@@ -236,5 +285,6 @@ class Inbox:
         with self._lock:
             out = {t: {**self.filters[t].summary(), "dropped": dict(self.reasons[t])} for t in TOPICS}
             out[GOAL]["held"] = self.held_goal
+            out[GOAL]["waiting"] = self._waiting
         return out
 

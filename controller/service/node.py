@@ -90,7 +90,9 @@ class ServiceNode:
         self.plan_key = keys.key(None, keys.CONTROLLER_PLAN, namespace=settings.namespace)
         self.nominal_key = keys.key(None, keys.CONTROLLER_NOMINAL, namespace=settings.namespace)
         self.plans = PlanOutbox(self.frame_id, settings.plan_rate)
-        self.inbox = Inbox(self.frame_id, self.keys, FreshnessOptions(late_after=settings.stale_after))
+        self.inbox = Inbox(self.frame_id, self.keys, FreshnessOptions(late_after=settings.stale_after),
+                           arm_wait=settings.arm_wait)
+        self._next_state_query = 0.0  # s, monotonic: when to ask the arm for its state again
         self._stop = threading.Event()
         self._status_seq = 0
         self._owns_session = session is None
@@ -132,9 +134,29 @@ class ServiceNode:
         handlers = {MEASURED_CP: self.inbox.on_measured_cp, OPERATING_STATE: self.inbox.on_operating_state,
                     OBSTACLES: self.inbox.on_obstacles, GOAL: self.inbox.on_goal}
         self._subs = [s.declare_subscriber(self.keys[t], h) for t, h in handlers.items()]
+        self._ask_arm_state(time.monotonic())
         log.info("controlling %s at %g Hz on %s; goals on %s, status on %s", self.settings.arm,
                  self.settings.rate, ", ".join([*listen, *connect]) or "Zenoh defaults", self.keys[GOAL],
                  self.status_key)
+
+    def _ask_arm_state(self, now: float) -> None:
+        """Until the arm's first ``operating_state``, ask for its latest one (a Zenoh query, every
+        ``state_query_period`` s from ``now``): the simulator answers at once, so a controller started
+        next to a running arm is ready within a ``measured_cp`` period, not at the arm's next 1 Hz state.
+        Where nothing answers (a bridge without a cache), the state comes with the arm's next publication."""
+        period = self.settings.state_query_period
+        if period <= 0 or not self.inbox.arm_state_missing or now < self._next_state_query or self._session is None:
+            return
+        self._next_state_query = now + period
+        try:
+            self._session.get(self.keys[OPERATING_STATE], self._on_state_reply, timeout=max(period, 0.1))
+        except Exception as exc:  # a closed session or a denied query: the publications still come
+            log.debug("asking for %s failed: %s", self.keys[OPERATING_STATE], exc)
+
+    def _on_state_reply(self, reply) -> None:
+        sample = getattr(reply, "ok", None)
+        if sample is not None:  # an answer is an operating_state like a published one: the same checks
+            self.inbox.on_operating_state(sample)
 
     # ------------------------------------------------------------------------------ status
 
@@ -195,6 +217,7 @@ class ServiceNode:
             now = time.monotonic()
             if t_end is not None and now >= t_end:
                 break
+            self._ask_arm_state(now)
             if not self._due(now, last_tick, last_driven, consumed):
                 continue
             driven, consumed = self._tick(now, consumed)
@@ -235,7 +258,7 @@ class ServiceNode:
         staged = self.watcher.take_staged()
         if staged is not None:
             ctl.offer_model(staged.model, staged.catalogue, staged.info())
-        inp = self.inbox.snapshot()
+        inp = self.inbox.snapshot(now)
         driven = inp.pose is not None and inp.pose.seq != consumed
         if inp.pose is not None:
             consumed = inp.pose.seq

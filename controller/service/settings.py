@@ -37,6 +37,10 @@ class ServiceSettings(BaseModel):
         the horizon (``H dt``) checks the whole horizon.
     obstacles_key: the perception key (Detection3DArray), ``scene/obstacles`` by default.
     status_rate: ``controller/status`` publications per second (besides one on every change).
+    arm_wait: a goal that arrives before the arm's first ``measured_cp`` and ``operating_state`` is
+        held this long for them, s, and started when they arrive; after it, it is rejected with the
+        missing input as the reason (:mod:`.inbox`). Meanwhile the node asks the arm for its state
+        (a Zenoh query, which ``wary sim`` answers) every ``state_query_period`` s (0: never).
     plan_rate: ``controller/plan`` publications per second while a motion streams (0: no plan, and no
         ``controller/nominal``, is published).
     """
@@ -63,6 +67,8 @@ class ServiceSettings(BaseModel):
     obstacles_key: str = "scene/obstacles"
     status_rate: float = Field(10.0, gt=0.0, le=1000.0)
     plan_rate: float = Field(20.0, ge=0.0, le=500.0)
+    arm_wait: float = Field(2.0, ge=0.0, le=60.0)
+    state_query_period: float = Field(0.2, ge=0.0, le=60.0)
 
     @field_validator("plane_origin")
     @classmethod
