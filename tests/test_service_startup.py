@@ -112,3 +112,16 @@ def test_without_a_time_every_goal_is_handed_over_at_once():
     inbox = Inbox(FRAME)
     inbox.on_goal(_pose([0.01, 0.0, -0.15], time.time()))
     assert inbox.snapshot().goal is not None
+
+
+def test_the_answer_to_the_start_up_query_is_used_once_and_never_counted_as_a_drop(clock):
+    inbox = Inbox(FRAME)
+    wall = time.time()
+    inbox.on_operating_state_answer(_state(wall + 0.5, "ENABLED"))  # answered now, stamped later than ...
+    assert inbox.snapshot(clock.t).arm.state == "ENABLED"
+    inbox.on_operating_state(_state(wall, "PAUSED"))  # ... a publication that crossed it: still accepted
+    inbox.on_operating_state_answer(_state(wall + 0.6, "ENABLED"))  # a late answer: the stream has the say
+    assert inbox.snapshot(clock.t).arm.state == "PAUSED"
+    assert inbox.dropped.snapshot()["operating_state"] == 0
+    inbox.on_operating_state_answer(Sample(b"\x00\x01\x00\x00garbage"))
+    assert inbox.dropped.snapshot()["operating_state"] == 1

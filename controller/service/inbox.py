@@ -32,6 +32,7 @@ A confirmed jump on ``controller/goal`` or ``scene/obstacles`` is only counted a
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from collections import Counter
@@ -189,6 +190,23 @@ class Inbox:
             self._arm = ArmSample(str(msg.state), bool(msg.is_homed), bool(msg.is_busy), arrival)
 
         self._filtered(OPERATING_STATE, msg.stamp, arrival, store, f" ({msg.state})")
+        return None
+
+    def on_operating_state_answer(self, sample) -> None:
+        """An answer to the node's start-up query for ``operating_state``: used only while no state has
+        arrived, and kept out of the stamp filter (which judges the published stream), so that an
+        answer and a publication crossing each other are neither a duplicate nor out of order."""
+        arrival = time.monotonic()
+        try:
+            msg = codec.decode_operating_state(sample.payload.to_bytes())
+        except Exception as exc:
+            return self._drop(OPERATING_STATE, "malformed", f"answer to the start-up query: {exc}")
+        if not (math.isfinite(msg.stamp) and msg.stamp > 0):
+            return self._drop(OPERATING_STATE, REASONS[INVALID], "answer to the start-up query")
+        self.received.bump(OPERATING_STATE)
+        with self._lock:
+            if self._arm is None:
+                self._arm = ArmSample(str(msg.state), bool(msg.is_homed), bool(msg.is_busy), arrival)
         return None
 
     def on_obstacles(self, sample) -> None:

@@ -155,8 +155,8 @@ class ServiceNode:
 
     def _on_state_reply(self, reply) -> None:
         sample = getattr(reply, "ok", None)
-        if sample is not None:  # an answer is an operating_state like a published one: the same checks
-            self.inbox.on_operating_state(sample)
+        if sample is not None:
+            self.inbox.on_operating_state_answer(sample)
 
     # ------------------------------------------------------------------------------ status
 

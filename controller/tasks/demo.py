@@ -41,7 +41,8 @@ class DemoError(WaryError):
 
 
 def examples_root() -> Path:
-    """The shipped ``examples/planar`` folder of a source checkout."""
+    """The shipped ``examples/planar`` folder: ``examples/`` beside ``controller/`` in a source checkout, and
+    the same place, the package data ``wary/examples``, in an installed wheel."""
     return Path(__file__).resolve().parents[2] / "examples" / "planar"
 
 
@@ -81,8 +82,8 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
 
     for path, what in ((opts.demos, "demonstrations folder"), (opts.scene, "scene file")):
         if not Path(path).exists():
-            raise DemoError(f"{path}: the {what} is missing (wary demo runs from a source checkout, "
-                            "or pass --demos/--scene)")
+            raise DemoError(f"{path}: the {what} is missing: this installation has no shipped examples "
+                            "(a wheel of wary carries them in wary/examples); pass --demos and --scene, or --model")
     t0 = time.monotonic()
     if opts.model is not None:
         model_dir = Path(opts.model)

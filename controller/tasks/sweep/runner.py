@@ -53,7 +53,7 @@ class SweepError(WaryError):
 
 
 def examples_root() -> Path:
-    """The shipped ``examples/sweep`` folder of a source checkout."""
+    """The shipped ``examples/sweep`` folder: beside ``controller/`` in a checkout, ``wary/examples`` in a wheel."""
     return Path(__file__).resolve().parents[3] / "examples" / "sweep"
 
 
@@ -113,8 +113,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
 
     for path, what in ((opts.demos, "demonstrations folder"), (opts.scene, "scene file")):
         if not Path(path).exists():
-            raise SweepError(f"{path}: the {what} is missing (wary sweep runs from a source checkout, "
-                             "or pass --demos/--scene)")
+            raise SweepError(f"{path}: the {what} is missing: this installation has no shipped examples "
+                             "(a wheel of wary carries them in wary/examples); pass --demos and --scene")
     if opts.trials < 1:
         raise InputError(f"expected at least one trial, got {opts.trials}", field="--trials")
     scene = load_scene(opts.scene)
