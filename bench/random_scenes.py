@@ -9,7 +9,7 @@ used), then every scene (goal moved up to 2 cm, 1-3 obstacles within 2 cm of the
 goes through the pure planner (:func:`wary.controller.planning.plan.plan`) twice:
 
 * **with the arrival fade** (the controller as shipped, the mechanism the model was learned with);
-* **baseline: without it** (``fade_length=0``, the controller before it), same model, same scenes,
+* **baseline: without it** (``fade_time=0``, the controller before it), same model, same scenes,
   same start, the same ``max_time`` (3 nominal durations) and the same arrival test. The baseline's
   misses are then run again for 10 nominal durations without the settling stop, to show that more
   time does not bring them in (``baseline_misses_curve``: goal error against time allowed).
@@ -63,7 +63,7 @@ def evaluate(case, model, catalogue, *, fade: bool = True, **kw) -> dict:
     from wary.controller.planning.plan import plan
 
     t0 = time.perf_counter()
-    r = plan(model, case.scene(), catalogue, **({} if fade else {"fade_length": 0.0}), **kw)
+    r = plan(model, case.scene(), catalogue, **({} if fade else {"fade_time": 0.0}), **kw)
     seconds = time.perf_counter() - t0
     return {"outcome": r.outcome, "goal_error": r.goal_error, "reason": r.reason,
             "late": None if r.arrival_time is None else r.arrival_time - r.duration,

@@ -10,7 +10,7 @@ from scipy.optimize import minimize_scalar
 from wary.controller.mpc import closed_loop as cl
 from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.lbfgs import LBFGSSolver
-from wary.controller.problem.arrival import FADE_LENGTH, ArrivalTest, fade_window, kept_distance, obstacle_fade
+from wary.controller.problem.arrival import FADE_TIME, ArrivalTest, fade_window, kept_distance, obstacle_fade
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.reward import KIND_GAUSSIAN
@@ -28,19 +28,18 @@ def nominal(n: int = 151, length: float = 0.2):
     return p, np.gradient(p, DT, axis=0)
 
 
-def test_the_fade_is_one_on_the_way_and_zero_at_the_end():
-    p, _ = nominal()
-    f = obstacle_fade(p)
-    remaining = np.concatenate([np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1)[::-1])[::-1], [0.0]])
-    assert np.all(f[remaining >= FADE_LENGTH] == 1.0)
-    assert f[-1] == 0.0 and np.all((f > 0) & (f < 1) == ((remaining > 0) & (remaining < FADE_LENGTH)))
-    assert np.all(np.diff(f) <= 0)  # never comes back on the way to the goal
-    assert np.all(obstacle_fade(p, 0.0) == 1.0)  # disabled
-    # past the end of the nominal the window stays at the end's value, 0; fractional steps interpolate
+def test_the_fade_is_one_along_the_nominal_and_zero_after_it():
+    f = obstacle_fade(151, DT)
+    m = round(FADE_TIME / DT)
+    assert f.shape == (151 + m,) and np.all(f[:151] == 1.0) and f[-1] == 0.0
+    assert np.all(np.diff(f) <= 0) and np.all((f[151:-1] > 0) & (f[151:-1] < 1))
+    assert np.all(obstacle_fade(151, DT, 0.0) == 1.0) and obstacle_fade(151, DT, 0.0).shape == (151,)  # disabled
+    # past the fade the window stays at 0; fractional steps interpolate
     w = fade_window(f, len(f) - 3, 5)
     assert w.shape == (6,) and np.all(w[2:] == 0.0)
-    k = int(np.argmax(f < 1.0))
-    assert fade_window(f, k - 0.5, 0)[0] == pytest.approx(0.5 * (f[k - 1] + f[k]))
+    assert fade_window(f, 151.5, 0)[0] == pytest.approx(0.5 * (f[151] + f[152]))
+    with pytest.raises(ValueError, match="samples"):
+        obstacle_fade(0, DT)
 
 
 @given(st.floats(5.0, 500.0), st.floats(0.005, 0.04), st.floats(1e3, 1e5), st.floats(0.3, 3.0))
@@ -64,15 +63,16 @@ def test_a_keep_far_term_near_the_goal_holds_the_loop_short_only_without_the_fad
     pos = goal + np.array([0.0, 0.05])  # 5 cm from the goal, off the path
     args = dict(horizon=H, dt=DT, weights=W, limits=LIM, kind=np.array([KIND_GAUSSIAN]), weight=np.array([100.0]),
                 precision=np.eye(2)[None] / 0.025**2, margin=np.zeros(1), positions=pos[None])
-    until = ArrivalTest(goal, after=(len(ref_p) - 1) * DT)
+    end = (len(ref_p) - 1) * DT
+    until = ArrivalTest(goal, after=end, rest_after=end + FADE_TIME)
     with_fade = cl.run_static(np.zeros(4), ref_p, ref_v, 450, **args, until=until)
     without = cl.run_static(np.zeros(4), ref_p, ref_v, 450, **args, fade=np.ones(len(ref_p)), until=until)
     assert with_fade.outcome == "arrived" and np.linalg.norm(with_fade.p[-1] - goal) <= until.tolerance
     assert without.outcome == "settled" and np.linalg.norm(without.p[-1] - goal) > 0.002
-    assert with_fade.t[-1] < 150 * DT + 1.0  # arrives at about the nominal's end
-    # on the way, where the nominal has more than FADE_LENGTH to go, the two loops are the same
-    same = np.flatnonzero(obstacle_fade(ref_p) == 1.0)[: -H - 1]
-    assert np.array_equal(with_fade.X[same], without.X[same])
+    assert with_fade.t[-1] < end + FADE_TIME + 0.5  # arrives soon after the fade
+    # on the way, until the horizon first looks past the nominal's end, the two loops are the same
+    same = len(ref_p) - 1 - H
+    assert np.array_equal(with_fade.X[:same], without.X[:same])
     # the general loop stops at the same state as the compiled one
     from wary.controller.mpc.receding import RecedingHorizon
 
@@ -105,7 +105,7 @@ def test_every_solver_weights_the_terms_by_the_fade():
 
 def test_the_sensitivities_hold_with_the_fade():
     ref_p, ref_v = nominal(121, 0.15)
-    pos = np.array([[0.14, 0.03]])  # near the end: its term fades while the loop passes it
+    pos = np.array([[0.14, 0.03]])  # near the end: the loop is still near it while its term fades
 
     def run(log_w, sens=False):
         derivs = (np.zeros((2, 2, 1)), np.array([[np.exp(log_w)]]), np.zeros((1, 2, 2, 1))) if sens else None
@@ -146,7 +146,7 @@ def test_the_ioc_fits_the_loop_with_the_fade(planar_model_dir):
                   precision=(E @ prec @ E.T)[None], margin=np.zeros(1), positions=problem.positions,
                   max_iter=s.max_iter, tol=s.tol)
     faded = cl.run_static(problem.s0, problem.ref_p, problem.ref_v, problem.n_steps, **common,
-                          fade=obstacle_fade(problem.ref_p))
+                          fade=obstacle_fade(len(problem.ref_p), s.dt))
     assert np.array_equal(tr.X, faded.X)
     unfaded = cl.run_static(problem.s0, problem.ref_p, problem.ref_v, problem.n_steps, **common,
                             fade=np.ones(len(problem.ref_p)))

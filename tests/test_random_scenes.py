@@ -35,7 +35,7 @@ def campaign(tmp_path_factory):
     write_model(out, learn(training_demonstrations()))
     model, catalogue = read_model(out), catalogue_for(out)
     cases = random_cases(SCENES, near_goal=NEAR_GOAL)
-    runs = [(c, plan(model, c.scene(), catalogue), plan(model, c.scene(), catalogue, fade_length=0.0)) for c in cases]
+    runs = [(c, plan(model, c.scene(), catalogue), plan(model, c.scene(), catalogue, fade_time=0.0)) for c in cases]
     return model, runs
 
 

@@ -3,7 +3,7 @@
 The cache key is the SHA-256 of every demonstration file in the folder and every file of its own
 class folder ``obstacle_classes/`` (names and bytes, sorted),
 the wary version and the arrival fade the closed loop is learned with
-(:data:`wary.controller.problem.arrival.FADE_LENGTH`): editing a demonstration, upgrading wary or
+(:data:`wary.controller.problem.arrival.FADE_TIME`): editing a demonstration, upgrading wary or
 changing a class of the folder or how the loop arrives learns again. Models live in
 ``<cache root>/models/<key>/`` (the cache root is platformdirs' user cache dir for "wary",
 e.g. ``~/.cache/wary``, unless given). A model is learned into a temporary folder beside its
@@ -38,7 +38,7 @@ def demos_key(demo_dir: str | Path) -> str:
     """Hex key (first 16 hex digits of SHA-256) of a demonstration folder's files (with its own class folder's),
     the version, the arrival fade."""
     from wary.controller.learning.class_folder import demo_class_folder
-    from wary.controller.problem.arrival import FADE_LENGTH
+    from wary.controller.problem.arrival import FADE_TIME
 
     from wary import __version__
 
@@ -49,7 +49,7 @@ def demos_key(demo_dir: str | Path) -> str:
     classes = demo_class_folder(folder)
     if classes is not None:  # the demonstrations' own classes and the meshes they name
         files += sorted(p for p in classes.iterdir() if p.is_file())
-    h = hashlib.sha256(f"wary {__version__}\narrival fade {FADE_LENGTH!r} m\n".encode())
+    h = hashlib.sha256(f"wary {__version__}\narrival fade {FADE_TIME!r} s\n".encode())
     for p in files:
         h.update(p.relative_to(folder).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()[:16]

@@ -59,8 +59,11 @@ OUTCOMES = ("timeout", "arrived", "settled")
 
 
 @njit(cache=True, nogil=True)
-def _arrival(X, k, d, goal, tol, speed, after, rest_steps, rest):
-    """Outcome code after state X[k] (0 going on, 1 arrived, 2 settled short) and the updated rest count."""
+def _arrival(X, k, d, goal, tol, speed, after, rest_after, rest_steps, rest):
+    """Outcome code after state X[k] (0 going on, 1 arrived, 2 settled short) and the updated rest count.
+
+    Arrival counts from step ``after``, rest (towards settling) from step ``rest_after``.
+    """
     if tol < 0.0 or k < after:
         return 0, 0
     e = 0.0
@@ -72,6 +75,8 @@ def _arrival(X, k, d, goal, tol, speed, after, rest_steps, rest):
         return 0, 0
     if e <= tol * tol:
         return 1, rest
+    if k < rest_after:
+        return 0, 0
     rest += 1
     return (2 if rest >= rest_steps else 0), rest
 
@@ -79,7 +84,7 @@ def _arrival(X, k, d, goal, tol, speed, after, rest_steps, rest):
 @njit(cache=True, nogil=True)
 def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upper, Q, Qv, Ra, kind,
                 weight, prec, margin, positions, max_iter, tol, want_sens, dQ, dW, dP,
-                goal, stop_tol, stop_speed, stop_after, rest_steps, X_out, U_out, S_out, iters_out):
+                goal, stop_tol, stop_speed, stop_after, rest_after, rest_steps, X_out, U_out, S_out, iters_out):
     d = ref_p.shape[1]
     n = 2 * d
     n_ref = ref_p.shape[0]
@@ -108,7 +113,7 @@ def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upp
     for k in range(n_steps):
         for h in range(H + 1):
             j = min(k + h, n_ref - 1)
-            fw[h] = ref_fade[j]
+            fw[h] = ref_fade[min(k + h, ref_fade.shape[0] - 1)]
             for i in range(d):
                 rp[h, i] = ref_p[j, i]
                 rv[h, i] = ref_v[j, i] if k + h < n_ref - 1 else 0.0
@@ -131,23 +136,29 @@ def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upp
         for h in range(H - 1):
             Uw[h] = U[h + 1]
         Uw[H - 1] = U[H - 1]
-        code, rest = _arrival(X_out, k + 1, d, goal, stop_tol, stop_speed, stop_after, rest_steps, rest)
+        code, rest = _arrival(X_out, k + 1, d, goal, stop_tol, stop_speed, stop_after, rest_after, rest_steps, rest)
         if code > 0:
             return k + 1, code
     return n_steps, 0
 
 
-def _fade(ref_p: np.ndarray, fade: np.ndarray | None) -> np.ndarray:
-    n = ref_p.shape[0]
-    return obstacle_fade(ref_p) if fade is None else np.ascontiguousarray(fade, float).reshape(n)
+def _fade(ref_p: np.ndarray, dt: float, fade: np.ndarray | None) -> np.ndarray:
+    if fade is None:
+        return obstacle_fade(ref_p.shape[0], dt)
+    fade = np.ascontiguousarray(fade, float).reshape(-1)
+    if fade.shape[0] < 1:
+        raise ValueError("fade: expected at least one value")
+    return fade
 
 
 def _arrival_args(until: ArrivalTest | None, d: int, dt: float) -> tuple:
-    """(goal, tolerance, speed, first step, rest steps) for the compiled test; tolerance -1: no test."""
+    """(goal, tolerance, speed, first step, first rest step, rest steps) for the compiled test; tolerance -1: none."""
     if until is None:
-        return np.zeros(d), -1.0, 0.0, 0, 1
-    return (np.asarray(until.goal, float).reshape(d), float(until.tolerance), float(until.speed),
-            int(np.ceil(until.after / dt - 1e-9)), max(1, round(min(until.settle, 1e9) / dt)))
+        return np.zeros(d), -1.0, 0.0, 0, 0, 1
+    after = int(np.ceil(until.after / dt - 1e-9))
+    rest_after = after if until.rest_after is None else int(np.ceil(until.rest_after / dt - 1e-9))
+    return (np.asarray(until.goal, float).reshape(d), float(until.tolerance), float(until.speed), after,
+            rest_after, max(1, round(min(until.settle, 1e9) / dt)))
 
 
 def run_static(
@@ -179,8 +190,9 @@ def run_static(
     kind, weight, margin: (n,) obstacle terms; precision: (n, d, d); positions: (n, d), m.
     param_derivs: optional (dQ (d, d, P), dW (n, P), dP (n, d, d, P)); when given, the
         trajectory carries ``S`` = dX/dtheta (N+1, 2d, P).
-    fade: (K+1,) weight of the obstacle terms at each nominal sample; default the arrival fade
-        :func:`~wary.controller.problem.arrival.obstacle_fade` of ``ref_p``.
+    fade: (F,) weight of the obstacle terms at each step from the nominal's start (past its last
+        value, the last value holds); default the arrival fade
+        :func:`~wary.controller.problem.arrival.obstacle_fade` (1 along the nominal, to 0 after it).
     until: stop at arrival or settling (the trajectory is then shorter than ``n_steps``).
     """
     d = limits.dim
@@ -196,7 +208,7 @@ def run_static(
     iters = np.zeros(n_steps, np.int64)
     ref_p = np.ascontiguousarray(ref_p, float)
     done, code = _run_static(
-        np.asarray(s0, float), ref_p, np.ascontiguousarray(ref_v, float), _fade(ref_p, fade),
+        np.asarray(s0, float), ref_p, np.ascontiguousarray(ref_v, float), _fade(ref_p, float(dt), fade),
         int(n_steps), int(horizon), float(dt), limits.acc, limits.vel, limits.lower, limits.upper,
         weights.Q, weights.Qv, weights.Ra, np.asarray(kind, np.int64), np.asarray(weight, float),
         np.ascontiguousarray(precision, float).reshape(n_obs, d, d), np.asarray(margin, float),
@@ -232,8 +244,8 @@ def run(
     U = np.zeros((n_steps, d))
     iters = np.zeros(n_steps, np.int64)
     X[0] = s0
-    ref_fade = _fade(np.asarray(ref_p, float), fade)
-    goal, stop_tol, stop_speed, stop_after, rest_steps = _arrival_args(until, d, float(dt))
+    ref_fade = _fade(np.asarray(ref_p, float), float(dt), fade)
+    goal, stop_tol, stop_speed, stop_after, rest_after, rest_steps = _arrival_args(until, d, float(dt))
     controller.reset()
     plan = None
     done, code, rest = n_steps, 0, 0
@@ -244,7 +256,7 @@ def run(
         U[k] = sol.U[0]
         X[k + 1] = sol.X[1]
         iters[k] = sol.iterations
-        code, rest = _arrival(X, k + 1, d, goal, stop_tol, stop_speed, stop_after, rest_steps, rest)
+        code, rest = _arrival(X, k + 1, d, goal, stop_tol, stop_speed, stop_after, rest_after, rest_steps, rest)
         if code > 0:
             done = k + 1
             break

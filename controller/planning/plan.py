@@ -12,11 +12,11 @@ otherwise features are linearised once per step from the previous plan (shape-aw
 rest (within :data:`~wary.controller.problem.arrival.GOAL_TOLERANCE`, slower than
 :data:`~wary.controller.problem.arrival.ARRIVAL_SPEED`): that is the arrival time. It stops
 earlier, *settled* short, after :data:`~wary.controller.problem.arrival.SETTLED_TIME` at rest
-elsewhere, and at the latest after ``max_time`` (default :data:`MAX_TIME_FACTOR` nominal
-durations; the verdict waits for the nominal's end, so a ``max_time`` shorter than the nominal
-always ends in ``timeout``). The obstacle terms fade out over the nominal's last
-:data:`~wary.controller.problem.arrival.FADE_LENGTH` (:mod:`wary.controller.problem.arrival`),
-so a goal outside every keep-out is always reached.
+elsewhere once the obstacle terms have faded out, and at the latest after ``max_time`` (default
+:data:`MAX_TIME_FACTOR` nominal durations; an arrival counts from the nominal's end, so a
+``max_time`` shorter than the nominal always ends in ``timeout``). The obstacle terms fade out over
+:data:`~wary.controller.problem.arrival.FADE_TIME` after the nominal's end
+(:mod:`wary.controller.problem.arrival`), so a goal outside every keep-out is always reached.
 
 **Up front**, as ``wary run`` does with a goal: a goal outside the model's workspace box, or inside
 an obstacle's keep-out (:mod:`wary.controller.obstacles.claims`), is *rejected* and not planned; a
@@ -38,7 +38,7 @@ from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
 from wary.controller.obstacles.claims import GoalClaim, goal_claims, refusal
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
-from wary.controller.problem.arrival import FADE_LENGTH, SETTLED_TIME, ArrivalTest, obstacle_fade
+from wary.controller.problem.arrival import FADE_TIME, SETTLED_TIME, ArrivalTest, obstacle_fade
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.reward import KIND_QUADRATIC
 from wary.controller.skill import Rollout
@@ -128,13 +128,13 @@ def _ending(traj: Trajectory, goal: np.ndarray, max_time: float) -> str:
 
 
 def plan(model: Model, scene: Scene, catalogue: ClassCatalogue, *, scene_file: str | Path | None = None,
-         max_time: float | None = None, fade_length: float = FADE_LENGTH, settle: float = SETTLED_TIME) -> Plan:
+         max_time: float | None = None, fade_time: float = FADE_TIME, settle: float = SETTLED_TIME) -> Plan:
     """Plan ``scene`` with ``model``; obstacle classes come from ``catalogue``.
 
     ``max_time`` (s, > 0): the longest the closed loop runs, default :data:`MAX_TIME_FACTOR` times the
     nominal duration (shorter than the nominal, the plan cannot arrive: ``timeout``).
-    ``fade_length`` (m): the arrival fade; 0 runs the loop without it, for comparisons only (the
-    model was learned with :data:`~wary.controller.problem.arrival.FADE_LENGTH`).
+    ``fade_time`` (s): the arrival fade; 0 runs the loop without it, for comparisons only (the
+    model was learned with :data:`~wary.controller.problem.arrival.FADE_TIME`).
     ``settle`` (s): at rest this long short of the goal after the nominal ends the loop as
     ``settled`` (``inf``: run on until ``max_time``).
     """
@@ -165,8 +165,8 @@ def plan(model: Model, scene: Scene, catalogue: ClassCatalogue, *, scene_file: s
         clear = np.linalg.norm(positions - start, axis=1)
         return Plan(still, nominal, labels, classes, positions, clear, goal, REJECTED, f"goal rejected: {why}",
                     claims, n_steps * dt)
-    until = ArrivalTest(goal, after=n_nominal * dt, settle=settle)
-    fade = obstacle_fade(nominal.x, fade_length)
+    fade = obstacle_fade(nominal.x.shape[0], dt, fade_time)
+    until = ArrivalTest(goal, after=n_nominal * dt, settle=settle, rest_after=(fade.shape[0] - 1) * dt)
     static = all(f == "centre" for f in horizon.feature) and not np.any(horizon.kind == KIND_QUADRATIC)
     if static:
         traj = run_static(s0, nominal.x, nominal.v, n_steps, horizon=s.horizon, dt=dt, weights=weights,

@@ -1,16 +1,16 @@
 """Arrival: the goal is the loop's equilibrium, and how far an obstacle term keeps the tool.
 
-**The fade.** Every obstacle term is multiplied, at each sample of the nominal, by a weight that
-is 1 until the nominal's *remaining* arc length (from that sample to its end) falls to
-``FADE_LENGTH`` and then falls smoothly (smoothstep) to exactly 0 at the end; past the end of the
-nominal it stays 0. Once the nominal has ended, the cost is the tracking term alone, whose only
-equilibrium is the goal: an obstacle's tails (a keep-far class 5 cm from the goal) can no longer
-hold the tool millimetres short. Along the way, where the nominal has more than ``FADE_LENGTH`` to
-go, the learned terms act in full. The fade is a function of the nominal alone (not of the tool's
-state or the reward's parameters), so the closed loop that inverse optimal control fits and the one
-``wary plan`` and ``wary run`` execute are the same controller, and the IOC's exact Jacobians only
-scale by it. It mirrors the demonstrations: a person arrives at the goal whatever is on the way,
-and the demonstrator of ``examples/`` fades its swerves out over the last 2 cm in the same way.
+**The fade.** Every obstacle term is multiplied, at each step of the nominal, by a weight that is
+1 all along the nominal motion and, once the nominal has ended (at the goal), falls smoothly
+(smoothstep) to exactly 0 over ``FADE_TIME``; past that it stays 0. After the fade the cost is
+the tracking term alone, whose only equilibrium is the goal: an obstacle's tails (a keep-far
+class 5 cm from the goal) can no longer hold the tool millimetres short. While the nominal moves,
+the learned terms act in full, so the responses on the way are those the reward was learned for.
+The fade is a function of the nominal's clock alone (not of the tool's state or the reward's
+parameters), so the closed loop that inverse optimal control fits and the one ``wary plan`` and
+``wary run`` execute are the same controller, and the IOC's exact Jacobians only scale by it
+(the IOC's loops end with their demonstrations, at the nominal's end, so the fade reaches them
+only through the last horizon's look-ahead past it).
 
 **The kept distance.** :func:`kept_distance` is how far a repelling Gaussian term
 ``w exp(-f^T P f)`` keeps the tool from its anchor against the tracking term ``e^T Q e`` when the
@@ -21,8 +21,9 @@ is 41-44 mm for the cat and 23-25 mm for the chair, the clearances the demonstra
 closer to an obstacle than this is one the obstacle's learned response would claim; the
 controller still goes there (the fade) and says so up front.
 
-**Arrival.** At the goal means within ``GOAL_TOLERANCE`` of it and slower than ``ARRIVAL_SPEED``;
-at rest elsewhere for ``SETTLED_TIME`` after the nominal has ended means settled short.
+**Arrival.** At the goal means within ``GOAL_TOLERANCE`` of it and slower than ``ARRIVAL_SPEED``,
+once the nominal has ended; at rest elsewhere for ``SETTLED_TIME`` once the fade is over means
+settled short.
 
 Positions m, velocities m/s, times s. numpy in, numpy out.
 """
@@ -34,26 +35,30 @@ from dataclasses import dataclass
 import numpy as np
 from wary.controller.base.checks import check_array
 
-FADE_LENGTH = 0.02  # m of the nominal's remaining arc length over which obstacle terms fade out
+FADE_TIME = 0.3  # s after the nominal's end over which the obstacle terms fade out
 GOAL_TOLERANCE = 0.001  # m: at the goal
 ARRIVAL_SPEED = 0.002  # m/s: at rest
-SETTLED_TIME = 0.3  # s at rest after the nominal has ended, short of the goal: settled there
+SETTLED_TIME = 0.3  # s at rest after the fade, short of the goal: settled there
 
 
-def obstacle_fade(path: np.ndarray, length: float = FADE_LENGTH) -> np.ndarray:
-    """Weight (K+1,) in [0, 1] of every obstacle term at each sample of a nominal path (K+1, d), m.
+def fade_steps(dt: float, time: float = FADE_TIME) -> int:
+    """The fade's length in steps of ``dt`` s (0 for ``time`` <= 0)."""
+    return max(0, round(float(time) / float(dt))) if time > 0 else 0
 
-    1 while the remaining arc length is at least ``length`` (m), then ``3u^2 - 2u^3`` with
-    ``u = remaining / length``, exactly 0 at the last sample. ``length`` <= 0 disables the fade
-    (all ones).
+
+def obstacle_fade(samples: int, dt: float, time: float = FADE_TIME) -> np.ndarray:
+    """Weight (K+1+m,) in [0, 1] of every obstacle term at each step of a nominal of ``samples`` = K+1 steps.
+
+    1 at every sample of the nominal, then ``1 - (3u^2 - 2u^3)`` for ``u = j / m`` over the
+    m = ``time`` / ``dt`` steps past its end, exactly 0 at the last. ``time`` <= 0: no fade (all
+    ones, K+1 values).
     """
-    path = check_array("path", path, (None, None))
-    if length <= 0.0:
-        return np.ones(path.shape[0])
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    remaining = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
-    u = np.clip(remaining / float(length), 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
+    n = int(samples)
+    if n < 1:
+        raise ValueError(f"samples: expected at least 1, got {samples}")
+    m = fade_steps(dt, time)
+    u = np.arange(1, m + 1) / max(m, 1)
+    return np.concatenate([np.ones(n), 1.0 - u * u * (3.0 - 2.0 * u)])
 
 
 def fade_window(fade: np.ndarray, start: float, horizon: int) -> np.ndarray:
@@ -61,7 +66,7 @@ def fade_window(fade: np.ndarray, start: float, horizon: int) -> np.ndarray:
 
     Parameters
     ----------
-    fade: (K+1,) from :func:`obstacle_fade`, one value per nominal sample (step ``dt``).
+    fade: (F,) from :func:`obstacle_fade`, one value per step ``dt`` from the nominal's start.
     start: the current step index, fractional allowed (the service's progress time / dt).
     horizon: H.
     """
@@ -108,8 +113,10 @@ class ArrivalTest:
     Parameters
     ----------
     goal: (d,) m. tolerance: m from the goal. speed: m/s, at rest below it.
-    after: s, the earliest time of a verdict (the nominal's duration: a tool that pauses on the
-        way has not arrived). settle: s at rest short of the goal that count as settled there.
+    after: s, the earliest time of an arrival (the nominal's duration: a tool that pauses on the
+        way has not arrived). rest_after: s, the earliest start of a rest that counts as settling
+        (the end of the fade; None: ``after``). settle: s at rest short of the goal that count as
+        settled there.
     """
 
     goal: np.ndarray
@@ -117,3 +124,4 @@ class ArrivalTest:
     speed: float = ARRIVAL_SPEED
     after: float = 0.0
     settle: float = SETTLED_TIME
+    rest_after: float | None = None

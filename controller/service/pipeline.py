@@ -26,11 +26,11 @@
    setpoint lies in the plane; its height approaches the plane at the model's slowest velocity limit.
 
 **At the goal** (progress past the nominal duration, measured and commanded positions within
-``goal_tolerance``, at rest) streaming ends and the arm holds. The obstacle terms fade out over the
-nominal's last 2 cm (the motion's ``fade``, :mod:`wary.controller.problem.arrival`, the mechanism
-the model was learned with), so past the nominal's end the plan tracks the goal alone and an
+``goal_tolerance``, at rest) streaming ends and the arm holds. The obstacle terms fade out over
+0.3 s after the nominal's end (the motion's ``fade``, :mod:`wary.controller.problem.arrival`, the
+mechanism the model was learned with), so from then on the plan tracks the goal alone and an
 obstacle near the goal cannot hold the tool short of it. At rest for 0.3 s short of the goal all
-the same (the arm did not follow) it stops with that reason; so does a tracking error (the
+the same, after the fade (the arm did not follow), it stops with that reason; so does a tracking error (the
 measurement ``max_tracking_error`` from where the commands put it), a settle timeout, or an
 obstacle that moves or appears so that the goal is inside its keep-out (a goal there could only
 end in a protective stop). A malformed or doubtful ``scene/obstacles`` pauses the motion. Each
@@ -223,10 +223,11 @@ class TickPipeline:
         if max(err_m, err_c) <= opts.goal_tolerance and at_rest:
             self.machine.arrive(now)
             return True
-        mo.rest_since = (mo.rest_since or now) if at_rest else None
+        faded = mo.progress >= (mo.fade.shape[0] - 1) * self.rt.dt  # rest counts once the terms are gone
+        mo.rest_since = (mo.rest_since or now) if at_rest and faded else None
         if mo.rest_since is not None and now - mo.rest_since >= SETTLED_TIME:
             self.machine.stop(f"settled {1000 * err_m:.1f} mm from the goal: at rest for {SETTLED_TIME:.1f} s after "
-                              f"the nominal motion (command {1000 * err_c:.1f} mm from it)")
+                              f"the nominal motion and the fade (command {1000 * err_c:.1f} mm from it)")
             return True
         if mo.progress > mo.duration + opts.settle_timeout:
             # the command's distance and the plan's speed say which arrival test failed

@@ -133,7 +133,8 @@ class StateMachine:
         self.pending = None
         self.motion = Motion(pg.goal, pg.goal_base, pg.start, nominal, pg.duration, pg.accepted_at, pg.orientation,
                              min_distance={} if previous is None else previous.min_distance,
-                             fade=obstacle_fade(nominal.x), claims=tuple(claims))
+                             fade=obstacle_fade(nominal.t.shape[0], float(nominal.t[1] - nominal.t[0])),
+                             claims=tuple(claims))
         for c in claims:
             log.warning("goal %s: %s", fmt_mm(pg.goal), c.describe())
         if self.stream is not None:
