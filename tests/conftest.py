@@ -15,7 +15,7 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-from tests.support.paths import EXAMPLES, ROOT  # noqa: E402, F401
+from tests.support.paths import EXAMPLES, ROOT, SPATIAL  # noqa: E402, F401
 
 
 @pytest.fixture(scope="session")
@@ -27,4 +27,17 @@ def planar_model_dir(tmp_path_factory) -> Path:
 
     out = tmp_path_factory.mktemp("planar_model")
     write_model(out, learn(load_demo_dir(EXAMPLES / "demos")))
+    return out
+
+
+@pytest.fixture(scope="session")
+def spatial_model_dir(tmp_path_factory) -> Path:
+    """The shipped 3-D demonstrations (examples/spatial/demos, with their own vase class) learned once per
+    test session (about a minute)."""
+    from wary.controller.formats.demonstrations import load_demo_dir
+    from wary.controller.learning.pipeline import learn
+    from wary.controller.model.files import write_model
+
+    out = tmp_path_factory.mktemp("spatial_model")
+    write_model(out, learn(load_demo_dir(SPATIAL / "demos")))
     return out

@@ -5,3 +5,4 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples" / "planar"
 SCENES = EXAMPLES / "heldout" / "scenes"
+SPATIAL = ROOT / "examples" / "spatial"
