@@ -110,11 +110,11 @@ def test_the_scene_sends_what_changed_everything_every_refresh_and_deletes_what_
 
 def test_the_trail_keeps_the_last_seconds_and_the_labels_follow_the_controllers_clearances(catalogue):
     st = ViewState(catalogue, trail_seconds=1.0)
-    for k in range(80):  # 2 s at 40 Hz, 1 mm per step: the trail takes a point every 50 ms at most
+    for k in range(80):  # 2 s at 40 Hz, 1 mm per step: the trail takes a point every 40 ms at most
         st.on_pose([0.001 * k, 0, -0.15], 0.025 * k)
         st.expire(0.025 * k)
     trail = st.entities()["trail"].primitives[0].points
-    assert 13 <= len(trail) <= 21 and 0.076 <= trail[-1][0] <= 0.079  # a point every 50-75 ms
+    assert 13 <= len(trail) <= 26 and 0.076 <= trail[-1][0] <= 0.079  # a point every 50 ms or so
     assert 0.035 <= trail[-1][0] - trail[0][0] <= 0.040 + 1e-9  # the last second: 40 mm at 40 mm/s
     st.on_obstacles(resolve_obstacles([det("cat", [0, 0, -0.15], "cat_0")], catalogue))
     st.take_update(10.0)

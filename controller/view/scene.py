@@ -33,7 +33,7 @@ from wary.controller.view.entities import CUBE, CYLINDER, LINE, SPHERE, TEXT, TR
 from wary.controller.wire.codec import Detection, TimedPath
 
 PLAN_EXPIRES = 0.5  # s without a new plan: the plan is taken off the scene
-TRAIL_PERIOD = 0.05  # s between two trail points at least (the trail is sent again with each: 20 Hz at most)
+TRAIL_PERIOD = 0.04  # s between two trail points at least (the trail is sent again with each: 25 Hz at most)
 TRAIL_STEP = 2e-4  # m the tip moves before the trail gets a point ...
 TRAIL_STILL = 0.5  # s ... or this long while it is still (so that old points age out)
 LABEL_HEIGHT = 0.01  # m above an obstacle's top
