@@ -96,6 +96,9 @@ def summary(cases, runs, tol: float) -> dict:
         "goal_misses_where_clear": len(misses),
         "missed_scenes": misses[:40],
         "misses_without_an_obstacle_placed_near_the_goal": sum(not c.near_goal for c in missed),
+        "those_misses_nearest_obstacle_to_goal_mm": pct([np.min(np.linalg.norm(c.positions - c.goal, axis=1))
+                                                         for c in missed if not c.near_goal], 1000.0, 1),
+        "misses_short_by_mm": pct([r["goal_error"] for c, r in clear if c.index in set(misses)], 1000.0),
         "misses_nearest_obstacle_to_goal_mm": pct([np.min(np.linalg.norm(c.positions - c.goal, axis=1))
                                                    for c in missed], 1000.0, 1),
         "goal_error_mm": pct([r["goal_error"] for _, r in clear], 1000.0),
