@@ -54,8 +54,7 @@ class Trajectory:
         return self.X[:, :d]
 
 
-# nogil: IOC runs one closed loop per demonstration on several threads at once.
-OUTCOMES = ("timeout", "arrived", "settled")
+OUTCOMES = ("timeout", "arrived", "settled")  # Trajectory.outcome by the compiled loop's code
 
 
 @njit(cache=True, nogil=True)
@@ -81,6 +80,7 @@ def _arrival(X, k, d, goal, tol, speed, after, rest_after, rest_steps, rest):
     return (2 if rest >= rest_steps else 0), rest
 
 
+# nogil: IOC runs one closed loop per demonstration on several threads at once.
 @njit(cache=True, nogil=True)
 def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upper, Q, Qv, Ra, kind,
                 weight, prec, margin, positions, max_iter, tol, want_sens, dQ, dW, dP,
