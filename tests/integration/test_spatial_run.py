@@ -1,0 +1,117 @@
+"""3-D through the real processes: ``wary sim`` with a 3-D scene, ``wary run`` with a 3-D model (the tool's
+shaft in the collision check), a goal in PSM1_base reached with no contact in PyBullet.
+
+* a held-out scene of the shipped 3-D example (examples/spatial: the built-in cat, the example's vase);
+* a user's class whose name is a built-in's: demonstrations that pass a small "cat" at 22 mm, inside the
+  built-in cat's 29 mm keep-out, make ``wary learn`` fail with one line for the class; the same
+  demonstrations with ``obstacle_classes/cat.yaml`` beside them learn, and the model runs to the goal.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from wary.controller.client.controller import ControllerClient, wait_until
+from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
+from wary.controller.formats.demonstrations import write_demonstration
+from wary.controller.formats.scene import ObstacleSpec, load_scene
+from wary.sim.demonstrator import Demonstrator, Response, spatial_board
+from wary.sim.launch import SimProcess
+
+from tests.support.paths import SPATIAL
+
+pytestmark = pytest.mark.integration
+
+
+def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
+    """``wary sim`` (the scene, the tool at its start) and ``wary run`` (the model): send the scene's goal,
+    wait for the end; returns (the final status, the measured path (n, 3), the simulator's contacts)."""
+    scene = load_scene(scene_file)
+    sim_port, ctl_port = free_tcp_port(), free_tcp_port()
+    sim = SimProcess("--enabled", "--at-start", "--scene", str(scene_file), port=sim_port)
+    ctl = WaryProcess("run", "--model", str(model_dir), "--listen", loopback(ctl_port), "--connect", loopback(sim_port),
+                      name="run")
+    client = None
+    try:
+        sim.start()
+        ctl.start()
+        client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
+        assert wait_until(lambda: client.status is not None and client.status["arm_problem"] == "", 120), \
+            (client.status, ctl.log_text()[-2000:], sim.log_text()[-2000:])
+        before = (client.fresh_sim_status() or {}).get("contacts", {})
+        client.start_recording()
+        client.send_goal(np.array(scene.goal, float))
+        end = client.wait_state(("holding", "stopped", "fault"), 60)
+        path = client.stop_recording()
+        assert end is not None, ctl.log_text()[-3000:]
+        assert end["state"] == "holding", (end["state"], end["reason"], ctl.log_text()[-3000:])
+        after = (client.fresh_sim_status() or {}).get("contacts", {})
+        contacts = {k: v - before.get(k, 0) for k, v in after.items()}
+        return end, path, contacts
+    finally:
+        if client is not None:
+            client.close()
+        ctl.cleanup()
+        sim.cleanup()
+
+
+def test_a_heldout_3d_scene_runs_to_the_goal_without_contact(spatial_model_dir):
+    scene_file = SPATIAL / "heldout" / "scenes" / "cat_vase.yaml"
+    scene = load_scene(scene_file)
+    end, path, contacts = run_scene(spatial_model_dir, scene_file)
+    assert sum(contacts.values()) == 0, contacts
+    assert np.linalg.norm(path[-1] - np.array(scene.goal)) < 0.002
+    assert end["counts"]["pauses"] == 0  # never a protective stop: the shaft and the tip kept clear
+    for ob in scene.obstacles:  # each object's learned distance, kept by the real loop
+        executed = float(np.min(np.linalg.norm(path - np.array(ob.position), axis=1)))
+        assert executed > {"cat": 0.035, "vase": 0.019}[ob.class_name], (ob.class_name, executed)
+
+
+def _teach_a_small_cat(folder):
+    """2 obstacle-free demonstrations and 3 that pass a cat at 22 mm from its centre, in 3-D."""
+    person = Demonstrator(spatial_board(), {"cat": Response(0.022, 0.03)}, duration=3.5, seed=5)
+    for i in range(2):
+        t, x = person.demonstrate([])
+        write_demonstration(folder, f"nominal_{i + 1:02d}", t, x, frame="PSM1_base")
+    places = [(0.40, (0.004, -0.006)), (0.55, (-0.005, -0.004)), (0.48, (0.002, -0.008))]
+    for i, (f, off) in enumerate(places):
+        p = person.place(f, off)
+        t, x = person.demonstrate([("cat", p)])
+        spec = ObstacleSpec.model_validate({"class": "cat", "position": [float(v) for v in p]})
+        write_demonstration(folder, f"cat_{i + 1:02d}", t, x, [spec], frame="PSM1_base")
+    return person
+
+
+def test_a_users_class_named_like_a_built_in_fails_then_learns_and_runs_with_its_own_file(tmp_path):
+    demos = tmp_path / "demos"
+    person = _teach_a_small_cat(demos)
+    learn = [sys.executable, "-m", "wary", "learn", str(demos), "-o", str(tmp_path / "model"), "-q"]
+    res = subprocess.run(learn, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("  cat: the demonstrations bring "), res.stderr
+    assert "inside its keep-out of 29." in lines[1] and "builtin/cat.yaml" in lines[1]
+    assert str(demos / "obstacle_classes" / "cat.yaml") in lines[1]
+    assert not (tmp_path / "model").exists()
+    # what the user's cat is: a 12 mm ball (a toy), 3 mm of margin
+    (demos / "obstacle_classes").mkdir()
+    (demos / "obstacle_classes" / "cat.yaml").write_text(yaml.safe_dump({
+        "name": "cat", "plugin": "gaussian", "parameters": {"weight": 5.0, "covariance": (np.eye(3) * 2e-4).tolist()},
+        "geometry": {"type": "sphere", "radius": 0.006}, "safety_margin": 0.003}))
+    res = subprocess.run(learn[:-1], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert f"from {demos / 'obstacle_classes' / 'cat.yaml'} (copied into the model's class file)" in res.stderr
+    board = spatial_board()
+    cat = person.place(0.5, (-0.003, -0.006))
+    scene_file = tmp_path / "scene.yaml"
+    scene_file.write_text(yaml.safe_dump({"start": board.start.tolist(), "goal": board.goal.tolist(),
+                                          "obstacles": [{"class": "cat", "position": cat.tolist()}]}))
+    end, path, contacts = run_scene(tmp_path / "model", scene_file)
+    assert sum(contacts.values()) == 0 and end["counts"]["pauses"] == 0, (contacts, end["counts"])
+    assert np.linalg.norm(path[-1] - board.goal) < 0.002
+    executed = float(np.min(np.linalg.norm(path - cat, axis=1)))
+    assert 0.013 < executed < 0.029, executed  # outside its own keep-out, inside the built-in's
