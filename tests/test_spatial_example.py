@@ -7,7 +7,7 @@ steering-angle coupling on the same DMP, (gamma, beta) grid-tuned per class on t
 demonstrations; the clearance kept from each obstacle against the demonstrated one.
 
 Measured on the development machine (README, "The shipped examples"): path error 0.20x (cat), 0.38x
-(vase), 0.24x (cat + vase), 0.20x (new goal) of the baseline's; 0.25x over the four scenes together.
+(vase), 0.24x (cat + vase), 0.20x (new goal) of the baseline's; 0.24x over the four scenes together.
 The vase alone stays above 0.35x: its response is a small swerve (about 2 cm), which the baseline
 follows within 6 mm, while the demonstrator's own trial-to-trial noise is about 1.5 mm.
 """

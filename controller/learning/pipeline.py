@@ -29,6 +29,12 @@ the generic catalogue does not hold) to the catalogue the fit reads; the learned
 carry those classes' own keys (:func:`supplied_class_keys`: geometry, safety margin, collision check,
 catch), so that the model runs the same wherever it is read, without the folders. A class no
 folder defines is learned as before: built-ins give it their keys when the model is read.
+
+**The demonstrations' own classes** (``DEMO_DIR/obstacle_classes/``, :mod:`.class_folder`) are the
+last of those folders, and the model takes them along (learned classes carry their keys, the others
+are copied). Before anything is fitted, the demonstrations are checked against the keep-out of each
+class they name (:mod:`.keepout`), and the report says where each class's keys come from
+(:mod:`.class_report`).
 """
 
 from __future__ import annotations

@@ -8,9 +8,11 @@
 The whole directory is replaced in one atomic step (:func:`wary.controller.base.atomic.atomic_write_tree`:
 the new model is written and fsynced in a hidden sibling directory, then exchanged with the old one),
 so a crash or ``kill -9`` during ``wary learn`` leaves the old model or the new one, never a mix of
-an old ``skill.yaml`` with new class files. Classes an older model learned are dropped; files of
-``obstacle_classes/`` that ``wary learn`` did not write (hand-written classes, meshes) are kept. A
-directory holding anything else is refused rather than replaced.
+an old ``skill.yaml`` with new class files. Classes an older model learned or copied are dropped;
+files of ``obstacle_classes/`` that ``wary learn`` did not write (hand-written classes, meshes) are
+kept; the files a model carries from its demonstrations' own class folder (``Model.class_files``)
+are written beside its learned classes. A directory holding anything else is refused rather than
+replaced.
 A learned class uses the paper's feature ``x - O`` (``feature: centre``), the feature it was
 learned with, and gives its covariance in the path frame (``frame: path``,
 :mod:`wary.controller.problem.path_frame`); it inherits geometry and safety margin from a
