@@ -7,6 +7,8 @@ import sqlite3
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given
+from hypothesis import strategies as st
 from wary.controller.base.errors import InputError
 from wary.controller.cli import main
 from wary.controller.formats.demonstrations import load_demo_dir
@@ -15,6 +17,7 @@ from wary.controller.formats.motions import KEPT, RETURN, SHORT, find_motions
 from wary.controller.wire import codec
 
 from tests.support.bags import detection_messages, pose_messages, write_bag
+from tests.support.fuzzing import fuzz_settings, mutated_bytes
 
 RATE = 500.0
 A = np.array([-0.03, -0.02, -0.14])
@@ -254,3 +257,37 @@ def test_corrupt_bags_and_messages(tmp_path, capsys):
     assert "cannot read the bag" in _fails(capsys, truncated, "-o", tmp_path / "d")
     assert "bag not found" in _fails(capsys, tmp_path / "nowhere", "-o", tmp_path / "d")
     assert not (tmp_path / "d").exists()
+
+
+# ---------------------------------------------------------------------------- fuzzing: only InputError, naming the bag
+
+_FUZZ_BAGS: dict[str, bytes] = {}
+
+
+def _real_bag(storage: str) -> bytes:
+    """A small real bag's storage file (its bytes), made once per storage."""
+    if storage not in _FUZZ_BAGS:
+        import tempfile
+        from pathlib import Path
+
+        with tempfile.TemporaryDirectory() as tmp:
+            s = Session().rest(A, 0.2).move(A, B, 0.4, "first").rest(B, 0.2)
+            bag = bag_of(Path(tmp), "b", storage, s, vase_from="first")
+            (data,) = [p.read_bytes() for p in bag.iterdir() if p.suffix in (".db3", ".mcap")]
+            _FUZZ_BAGS[storage] = data
+    return _FUZZ_BAGS[storage]
+
+
+@pytest.mark.parametrize("storage,suffix", [("sqlite3", ".db3"), ("mcap", ".mcap")])
+@fuzz_settings(40)
+@given(data=st.data())
+def test_a_mutated_storage_file_raises_only_input_error_naming_it(tmp_path_factory, storage, suffix, data):
+    from wary.controller.formats.bags import read_bag
+
+    raw = data.draw(mutated_bytes(_real_bag(storage)))
+    path = tmp_path_factory.mktemp("fuzz") / f"bag{suffix}"
+    path.write_bytes(raw)
+    try:
+        read_bag(path, "/PSM1/measured_cp", "/scene/obstacles", obstacles_required=False)
+    except InputError as exc:
+        assert str(exc).startswith(str(path)), exc

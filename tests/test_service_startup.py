@@ -125,3 +125,30 @@ def test_the_answer_to_the_start_up_query_is_used_once_and_never_counted_as_a_dr
     assert inbox.dropped.snapshot()["operating_state"] == 0
     inbox.on_operating_state_answer(Sample(b"\x00\x01\x00\x00garbage"))
     assert inbox.dropped.snapshot()["operating_state"] == 1
+
+
+def test_the_simulator_answers_a_query_for_its_operating_state():
+    from wary.sim.node import SimConfig, SimNode
+
+    from tests.support.fake_session import FakeSession
+
+    session = FakeSession()
+    node = SimNode(SimConfig(enabled=True), session=session)
+    try:
+        replies = []
+
+        class Query:
+            key_expr = "PSM1/operating_state"
+
+            def reply(self, key, payload):
+                replies.append((key, payload))
+
+        before = time.time()
+        session.queryables["PSM1/operating_state"].callback(Query())
+        (key, payload), = replies
+        msg = codec.decode_operating_state(payload)
+        assert key == "PSM1/operating_state" and (msg.state, msg.is_homed, msg.is_busy) == ("ENABLED", True, False)
+        assert msg.stamp >= before  # the state now, not a cached one
+    finally:
+        node.close()
+    assert "PSM1/operating_state" in session.undeclared

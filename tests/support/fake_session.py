@@ -30,6 +30,7 @@ class FakeSession:
     def __init__(self):
         self.sent: dict[str, list[bytes]] = {}
         self.subs: dict[str, FakeSub] = {}
+        self.queryables: dict[str, FakeSub] = {}
         self.undeclared: list[str] = []
 
     def declare_publisher(self, key, **_kw):
@@ -38,6 +39,11 @@ class FakeSession:
     def declare_subscriber(self, key, callback):
         self.subs[key] = FakeSub(self, key, callback)
         return self.subs[key]
+
+    def declare_queryable(self, key, callback):
+        """A queryable: the test calls ``callback(query)`` with an object that has ``key_expr`` and ``reply``."""
+        self.queryables[key] = FakeSub(self, key, callback)
+        return self.queryables[key]
 
 
 class Sample:
