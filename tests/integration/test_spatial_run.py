@@ -72,12 +72,12 @@ def test_a_heldout_3d_scene_runs_to_the_goal_without_contact(spatial_model_dir):
 
 
 def _teach_a_small_cat(folder):
-    """2 obstacle-free demonstrations and 3 that pass a cat at 22 mm from its centre, in 3-D."""
+    """2 obstacle-free demonstrations and 2 that pass a cat at 22 mm from its centre, in 3-D."""
     person = Demonstrator(spatial_board(), {"cat": Response(0.022, 0.03)}, duration=3.5, seed=5)
     for i in range(2):
         t, x = person.demonstrate([])
         write_demonstration(folder, f"nominal_{i + 1:02d}", t, x, frame="PSM1_base")
-    places = [(0.40, (0.004, -0.006)), (0.55, (-0.005, -0.004)), (0.48, (0.002, -0.008))]
+    places = [(0.40, (0.004, -0.006)), (0.55, (-0.005, -0.004))]
     for i, (f, off) in enumerate(places):
         p = person.place(f, off)
         t, x = person.demonstrate([("cat", p)])
