@@ -5,8 +5,8 @@ seed, same generator: :mod:`wary.sim.random_scenes`), with a model learned from 
 training demonstrations (three classes). The bench prints the distributions; this test asserts:
 
 * every goal clear of every keep-out is reached: the plan ends ``arrived``, within the goal
-  tolerance (before the arrival fade, a keep-far class 5 cm from the goal left the tool millimetres
-  short in about one scene in seven);
+  tolerance (without the arrival fade the tool stops millimetres short in about one scene in six,
+  also where the nearest obstacle is 6-7 cm from the goal);
 * every goal inside a keep-out is rejected up front, naming the obstacle; every goal inside an
   obstacle's reach is reached, and the claim is reported;
 * the learned responses on the way are unchanged by the fade (the closest approach to each
