@@ -68,10 +68,18 @@ class BagRecorder:
 
 
 def _stream(arm: ArmClient, path: np.ndarray, rate: float = 100.0) -> None:
-    """Stream ``path`` (n, 3) as servo_cp at ``rate`` Hz (the demonstrator's samples are 100 Hz)."""
-    for p in path:
-        arm.servo(p)
-        time.sleep(1.0 / rate)
+    """Stream ``path`` (n, 3) as servo_cp, sample k at ``k / rate`` s (the demonstrator's samples are 100 Hz).
+
+    Paced by the clock, not by sleeping per sample: on a loaded machine a late wake-up skips ahead
+    instead of stretching the motion, so the hand never rests where it did not mean to."""
+    t0 = time.monotonic()
+    while True:
+        k = int((time.monotonic() - t0) * rate)
+        if k >= len(path):
+            break
+        arm.servo(path[k])
+        time.sleep(0.004)
+    arm.servo(path[-1])
 
 
 def _rest(arm: ArmClient, p: np.ndarray, seconds: float) -> None:
@@ -91,17 +99,18 @@ def _session(tmp_path, name, scene, person, obstacles, storage):
         recorder = BagRecorder(sim.endpoint)
         time.sleep(0.5)
         start = arm.position()
-        _rest(arm, start, 1.0)
+        _rest(arm, start, 1.5)
         for k in range(2):
             _, x = person.demonstrate(obstacles)
             x = x - x[0] + start
             _stream(arm, x)
-            _rest(arm, x[-1], 0.8)
-            if k == 0:  # the person brings the tool back for the next demonstration
-                back = x[-1] + (start - x[-1]) * (lambda s: 10 * s**3 - 15 * s**4 + 6 * s**5)(
-                    np.linspace(0, 1, 200))[:, None]
-                _stream(arm, back)
-                _rest(arm, start, 0.8)
+            _rest(arm, x[-1], 1.5)
+            if k == 0:  # the person brings the tool back for the next demonstration, over the objects
+                s = np.linspace(0, 1, 250)
+                smooth = (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
+                lift = np.sin(np.pi * s)[:, None] * np.array([0.0, 0.0, 0.035])
+                _stream(arm, x[-1] + (start - x[-1]) * smooth + lift)
+                _rest(arm, start, 1.5)
         return recorder.write(tmp_path / f"{name}_bag", storage)
     finally:
         if recorder is not None:
@@ -125,13 +134,14 @@ def test_a_3d_session_recorded_from_the_simulator_into_bags_is_imported_learned_
                                         "obstacles": [{"class": "vase", "position": VASE.tolist()}]},
                     person, [("vase", VASE)], "mcap")
     demos = tmp_path / "demos"
-    res = _wary("import", free, vase, "-o", demos)
+    # rests of 1.5 s, cut at 1 s: a loaded machine's hiccup in the streaming is not a rest
+    res = _wary("import", free, vase, "-o", demos, "--rest-time", "1.0")
     assert res.returncode == 0, res.stdout + res.stderr
     assert res.stdout.count("a return to where the previous demonstration started") == 2, res.stdout
     loaded = load_demo_dir(demos)
     assert [d.name for d in loaded] == ["free_bag_01", "free_bag_02", "vase_bag_01", "vase_bag_02"]
     for d in loaded:
-        assert d.dim == 3 and d.frame == "PSM1_base" and 3.0 < d.duration < 4.5, (d.name, d.duration)
+        assert d.dim == 3 and d.frame == "PSM1_base" and 2.5 < d.duration < 4.5, (d.name, d.duration)
         assert np.linalg.norm(d.x[-1] - d.x[0]) > 0.15
     assert [len(d.obstacles) for d in loaded] == [0, 0, 1, 1]
     sim_vase = loaded[2].obstacles[0]  # as the simulator published it: its position and its 1 cm box
