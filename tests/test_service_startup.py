@@ -152,3 +152,18 @@ def test_the_simulator_answers_a_query_for_its_operating_state():
     finally:
         node.close()
     assert "PSM1/operating_state" in session.undeclared
+
+
+def test_once_the_arm_was_there_a_goal_passes_at_once_even_while_its_stream_is_stale(clock):
+    inbox = Inbox(FRAME, arm_wait=2.0)
+    wall = time.time()
+    inbox.on_operating_state(_state(wall))
+    for k in range(150):
+        clock.t += 0.002
+        inbox.on_measured_cp(_pose([0.0, 0.0, -0.15], wall + 0.002 * k))
+        inbox.snapshot(clock.t)  # the loop's ticks
+    clock.t += 1.0  # the arm falls silent before the first goal (a router down)
+    inbox.on_goal(_pose([0.01, 0.0, -0.15], wall + 1))
+    assert inbox.snapshot(clock.t).goal is not None  # start-up is over: the controller says "arm state stale"
+    inbox.on_goal(_pose([0.02, 0.0, -0.15], wall + 2))
+    assert inbox.snapshot(clock.t).goal.seq == 2 and inbox.freshness()["goal"]["waiting"] is None

@@ -24,7 +24,8 @@ come up, like ``wary sim``, sends a first pose and then stalls for most of a sec
 up: a motion started on that first pose would stop on a stale state), then handed over as if it had
 just arrived; after ``arm_wait`` seconds it is handed over anyway, and the controller rejects it
 with the missing input as the reason. While held it is shown in the status
-(``inputs.goal.waiting``).
+(``inputs.goal.waiting``). Once the arm has been there, goals pass at once, whatever happens to
+the arm later (a stale arm then stops or refuses a goal as before).
 
 A confirmed jump on ``controller/goal`` or ``scene/obstacles`` is only counted and reported.
 """
@@ -95,6 +96,7 @@ class Inbox:
         self.arm_wait = float(arm_wait)
         self._gap = opt.late_after  # s: a longer silence of measured_cp restarts its steady stream
         self._steady_since: float | None = None  # arrival of the first measured_cp of the current steady stream
+        self._arm_seen = False  # the arm's state and a steady stream have been there once (start-up is over)
         self._released: GoalSample | None = None  # the newest goal handed to the loop
         self._waiting: dict | None = None  # the goal held for the arm's first state, for the status
         self.keys = keys or {t: t for t in TOPICS}
@@ -259,13 +261,17 @@ class Inbox:
         """True until the first valid ``operating_state`` (the node asks the arm for it meanwhile)."""
         return self._arm is None
 
+    def _steady(self, now: float | None) -> bool:
+        """``measured_cp`` has been arriving for :data:`ARM_SETTLE` s, without a gap, up to ``now``."""
+        return (self._pose is not None and now is not None and now - self._pose.arrival <= self._gap
+                and now - self._steady_since >= ARM_SETTLE)
+
     def _goal_for_loop(self, now: float | None) -> GoalSample | None:
         """The goal the loop may see at ``now`` (s, monotonic; None: any goal at once); under the lock."""
         goal = self._goal
         if goal is None or goal is self._released:
             return self._released
-        steady = (self._pose is not None and now is not None and now - self._pose.arrival <= self._gap
-                  and now - self._steady_since >= ARM_SETTLE)
+        steady = self._arm_seen or self._steady(now)
         missing = [t for t, ok in ((MEASURED_CP, steady), (OPERATING_STATE, self._arm is not None)) if not ok]
         if not missing or now is None or now - goal.arrival >= self.arm_wait:
             self._released, self._waiting = goal, None
@@ -286,6 +292,8 @@ class Inbox:
         (at most ``arm_wait``, see the module doc); without it every goal is handed over at once.
         """
         with self._lock:
+            if not self._arm_seen and self._arm is not None and self._steady(now):
+                self._arm_seen = True  # start-up is over: from now on goals pass at once
             obstacle_doubt = self.filters[OBSTACLES].doubt()
             if self._malformed_obstacles:
                 problem = "scene/obstacles: malformed message; waiting for a valid one"
