@@ -24,7 +24,7 @@ from wary.controller.mpc.lbfgs import LBFGSSolver
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
-from wary.controller.problem.reward import KIND_GAUSSIAN
+from wary.controller.problem.reward import KIND_GAUSSIAN, PARTS_VALUE
 from wary.controller.problem.weights import Weights
 
 H, DT, DIM = 30, 0.02, 3
@@ -50,7 +50,7 @@ def closed_loop(solver, steps: int):
     ctrl = RecedingHorizon(solver, weights, limits)
     s = np.array([0.0, 0.0, -0.05, 0.0, 0.0, 0.0])
     times, iters, cost = [], [], 0.0
-    work = (np.zeros(2 * DIM), np.zeros((2 * DIM, 2 * DIM)), np.zeros(DIM), np.zeros(DIM), np.zeros((DIM, DIM)))
+    work = (np.zeros(2 * DIM), np.zeros((2 * DIM, 2 * DIM)), np.zeros((3, DIM)), np.zeros((4, DIM, DIM)))
     for k in range(steps):
         rp, rv = reference_window(ref_p, ref_v, k, H)
         t0 = time.perf_counter()
@@ -62,7 +62,7 @@ def closed_loop(solver, steps: int):
         cost += float(a @ weights.Ra @ a) + stage_cost(s, 1, rp, rv, weights.Q, weights.Qv, obstacles.kind,
                                                        obstacles.weight, obstacles.precision, obstacles.margin,
                                                        obstacles.anchors, obstacles.quad_g, obstacles.quad_H,
-                                                       obstacles.fade, False, *work)
+                                                       obstacles.fade, PARTS_VALUE, *work)
     return np.array(times) * 1e3, np.array(iters), cost
 
 

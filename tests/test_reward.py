@@ -9,10 +9,15 @@ from hypothesis.extra.numpy import arrays
 from wary.controller.problem.reward import (
     KIND_GAUSSIAN,
     KIND_KEEPOUT,
+    KIND_QUADRATIC,
+    PARTS_GRADIENT,
+    PARTS_HESSIANS,
+    PARTS_VALUE,
     gaussian_grad_param_derivative,
     gaussian_term,
     keepout_term,
     obstacle_term_h,
+    obstacle_term_parts,
     tracking_term,
 )
 
@@ -105,3 +110,38 @@ def test_attractive_gaussian_pulls_in():
 
 def test_keepout_kind_code_is_distinct():
     assert KIND_GAUSSIAN != KIND_KEEPOUT
+
+
+@given(st.integers(2, 3), st.integers(0, 10**6), st.sampled_from([-30.0, 40.0]), st.floats(0.005, 0.05),
+       arrays(float, 3, elements=coords))
+def test_obstacle_term_parts_equals_term_h_for_every_kind(dim, seed, weight, margin, f3):
+    # The solver's inner loops use obstacle_term_parts; the IOC's sensitivities obstacle_term_h.
+    # They must be the same numbers (value, gradient, exact and PSD Hessian), whatever is asked for.
+    f = f3[:dim].copy()
+    rng = np.random.default_rng(seed)
+    P = _spd(dim, seed)
+    A = rng.normal(0, 50.0, (dim, dim))
+    kinds = np.array([KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC])
+    weights = np.array([weight, abs(weight), 0.0])
+    prec = np.stack([P, np.zeros((dim, dim)), np.zeros((dim, dim))])
+    margins = np.array([0.0, margin, 0.0])
+    qg = np.zeros((2, 3, dim))
+    qH = np.zeros((2, 3, dim, dim))
+    qg[1, 2] = rng.normal(0, 1.0, dim)
+    qH[1, 2] = A @ A.T
+    for o in range(3):
+        for exact in (True, False):
+            g_ref = np.zeros(dim)
+            H_ref = np.zeros((dim, dim))
+            v_ref = obstacle_term_h(kinds[o], weights[o], prec[o], margins[o], f, qg[1, o], qH[1, o], g_ref, H_ref,
+                                    exact)
+            for parts in (PARTS_VALUE, PARTS_GRADIENT, PARTS_HESSIANS):
+                g = np.zeros(dim)
+                He = np.zeros((dim, dim))
+                Hp = np.zeros((dim, dim))
+                v = obstacle_term_parts(kinds, weights, prec, margins, qg, qH, o, 1, f, parts, g, He, Hp,
+                                        np.zeros(dim))
+                assert v == v_ref
+                assert np.array_equal(g, g_ref if parts != PARTS_VALUE else np.zeros(dim))
+                want_H = H_ref if parts == PARTS_HESSIANS else np.zeros((dim, dim))
+                assert np.allclose(He if exact else Hp, want_H, rtol=1e-12, atol=1e-12 * (1 + np.abs(H_ref).max()))

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from wary.controller.problem.reward import obstacle_term_h
+from wary.controller.problem.reward import PARTS_HESSIANS, PARTS_VALUE, obstacle_term_parts
 
 
 @njit(cache=True)
@@ -144,16 +144,22 @@ def step_state(s, a, dt, out):
 
 @njit(cache=True)
 def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-               derivs, lx, lxx, f, g, Hs):
-    """State cost at horizon step ``h``; with ``derivs`` fills gradient lx (2d,) and PSD lxx (2d, 2d).
+               parts, lx, lxx, wv, wm):
+    """State cost at horizon step ``h``, and the derivatives ``parts`` asks for.
 
-    Every obstacle term is weighted by ``fade[h]`` (the arrival fade, (H+1,)). ``f``, ``g`` (d,) and
-    ``Hs`` (d, d) are work buffers.
+    ``parts`` (:data:`~wary.controller.problem.reward.PARTS_VALUE`, ``PARTS_GRADIENT``,
+    ``PARTS_HESSIANS``): the value alone (a rollout), also the gradient ``lx`` (2d,) (L-BFGS), also
+    the Hessian ``lxx`` (2d, 2d) (the Riccati pass): exact where the position block stays positive
+    definite, else the per-term PSD surrogates. Every obstacle term is weighted by ``fade[h]`` (the
+    arrival fade, (H+1,)). ``wv`` (3, d) and ``wm`` (4, d, d) are work buffers.
     """
     d = ref_p.shape[1]
+    grad = parts != PARTS_VALUE
+    hess = parts == PARTS_HESSIANS
     c = 0.0
-    if derivs:
+    if grad:
         lx[:] = 0.0
+    if hess:
         lxx[:, :] = 0.0
     for i in range(d):
         ei = s[i] - ref_p[h, i]
@@ -162,45 +168,57 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
             ej = s[j] - ref_p[h, j]
             wj = s[d + j] - ref_v[h, j]
             c += ei * Q[i, j] * ej + wi * Qv[i, j] * wj
-            if derivs:
+            if grad:
                 lx[i] += 2.0 * Q[i, j] * ej
                 lx[d + i] += 2.0 * Qv[i, j] * wj
+            if hess:
                 lxx[i, j] = 2.0 * Q[i, j]
                 lxx[d + i, d + j] = 2.0 * Qv[i, j]
     n_obs = kind.shape[0]
     a = fade[h]
     if a <= 0.0:
         n_obs = 0  # faded out: the tracking terms alone
+    f = wv[0]
+    g = wv[1]
+    pf = wv[2]
+    He = wm[0]
+    Hp = wm[1]
+    psd = wm[2]  # the position block with every term's PSD surrogate, in case the exact one is not PD
+    if hess:
+        for i in range(d):
+            for j in range(d):
+                psd[i, j] = 2.0 * Q[i, j]
     for o in range(n_obs):
         for i in range(d):
             f[i] = s[i] - anchors[h, o, i]
             g[i] = 0.0
-            for j in range(d):
-                Hs[i, j] = 0.0
-        c += a * obstacle_term_h(kind[o], weight[o], prec[o], margin[o], f, qg[h, o], qH[h, o], g, Hs, derivs)
-        if derivs:
+            if hess:
+                for j in range(d):
+                    He[i, j] = 0.0
+                    Hp[i, j] = 0.0
+        c += a * obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g, He, Hp, pf)
+        if grad:
             for i in range(d):
                 lx[i] += a * g[i]
+        if hess:
+            for i in range(d):
                 for j in range(d):
-                    lxx[i, j] += a * Hs[i, j]
-    if derivs and n_obs > 0 and not _is_pd(lxx, d, Hs):
+                    lxx[i, j] += a * He[i, j]
+                    psd[i, j] += a * Hp[i, j]
+    if hess and n_obs > 0 and not _is_pd(lxx, d, wm[3]):
         # The exact position Hessian (tracking plus obstacle curvature) converges fastest where it
         # is positive definite; where an obstacle's negative curvature wins, fall back to the
         # per-term PSD surrogates.
         for i in range(d):
             for j in range(d):
-                lxx[i, j] = 2.0 * Q[i, j]
-        for o in range(n_obs):
-            for i in range(d):
-                f[i] = s[i] - anchors[h, o, i]
-                g[i] = 0.0
-                for j in range(d):
-                    Hs[i, j] = 0.0
-            obstacle_term_h(kind[o], weight[o], prec[o], margin[o], f, qg[h, o], qH[h, o], g, Hs, False)
-            for i in range(d):
-                for j in range(d):
-                    lxx[i, j] += a * Hs[i, j]
+                lxx[i, j] = psd[i, j]
     return c
+
+
+@njit(cache=True)
+def stage_work(d):
+    """Work buffers of :func:`stage_cost` for dimension ``d``: (3, d) and (4, d, d)."""
+    return np.zeros((3, d)), np.zeros((4, d, d))
 
 
 @njit(cache=True)
@@ -234,23 +252,23 @@ def cholesky_into(M, m, L, rel_tol):
 @njit(cache=True)
 def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
             ref_p, ref_v, Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade,
-            X_out, U_out, use_feedback, work_d, work_dd):
+            X_out, U_out, use_feedback, work_d, work_m):
     """Clamped rollout ``a_h = clamp(Uref_h + alpha k_h + K_h (s_h - Xref_h))``; returns its cost.
 
     With ``use_feedback`` False it only clamps and rolls out ``Uref``. ``work_d`` (5, d) and
-    ``work_dd`` (d, d) are work buffers.
+    ``work_m`` (4, d, d) are work buffers.
     """
     H, d = U_out.shape
     n = 2 * d
     lb = work_d[0]
     ub = work_d[1]
-    f = work_d[2]
-    g = work_d[3]
+    wv = work_d[2:]
     X_out[0, :] = s0
     J = 0.0
     for h in range(H):
         s = X_out[h]
-        action_bounds(s[:d], s[d:], acc, vel, lower, upper, dt, lb, ub)
+        # without derivatives: work_m[0] stands in for the Jacobian outputs, which are not touched
+        action_bounds_jac(s[:d], s[d:], acc, vel, lower, upper, dt, lb, ub, False, work_m[0], work_m[0])
         for i in range(d):
             ai = Uref[h, i]
             if use_feedback:
@@ -264,7 +282,7 @@ def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
                 J += U_out[h, i] * Ra[i, j] * U_out[h, j]
         step_state(s, U_out[h], dt, X_out[h + 1])
         J += stage_cost(X_out[h + 1], h + 1, ref_p, ref_v, Q, Qv, kind, weight, prec, margin,
-                        anchors, qg, qH, fade, False, work_d[4], work_dd, f, g, work_dd)
+                        anchors, qg, qH, fade, PARTS_VALUE, lb, work_m[0], wv, work_m)
     return J
 
 
@@ -490,8 +508,10 @@ def value_linear(Qx, Qu, Qux, Quu, K, k, Vx):
 
 @njit(cache=True)
 def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
-                  kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work):
+                  kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work, work_m):
     """Riccati recursion with a box QP per stage; fills K (H, d, 2d) and kff (H, d).
+
+    ``work`` (5, d) and ``work_m`` (4, d, d) are work buffers.
 
     Returns (ok, dV1, dV2): ok is False if a stage Hessian is not positive definite.
     """
@@ -518,17 +538,15 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     jlb = np.zeros((d, 2))
     jub = np.zeros((d, 2))
     no_extra = np.zeros((d, 0))
-    f = work[0]
-    g = work[1]
-    Hs = np.empty((d, d))
+    wv = work[2:]
     stage_cost(X[H], H, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-               True, Vx, Vxx, f, g, Hs)
+               PARTS_HESSIANS, Vx, Vxx, wv, work_m)
     dV1 = 0.0
     dV2 = 0.0
     for h in range(H - 1, -1, -1):
         if h > 0:
             stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-                       True, lx, lxx, f, g, Hs)
+                       PARTS_HESSIANS, lx, lxx, wv, work_m)
         else:
             lx[:] = 0.0
             lxx[:, :] = 0.0
@@ -583,17 +601,17 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     Xn = np.zeros_like(X)
     Un = np.zeros_like(U)
     work = np.zeros((5, d))
-    work_dd = np.zeros((d, d))
+    work_m = np.zeros((4, d, d))
     X[:, :] = 0.0
     J = rollout(s0, K, kff, X, U0, 0.0, dt, acc, vel, lower, upper, ref_p, ref_v,
-                Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, X, U, False, work, work_dd)
+                Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, X, U, False, work, work_m)
     mu = 0.0
     failures = 0
     it = 0
     while it < max_iter:
         it += 1
         ok, dV1, dV2 = backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
-                                     kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work)
+                                     kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work, work_m)
         if not ok:
             mu = max(mu * 10.0, 1e-6)
             continue
@@ -605,7 +623,7 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
         for _ls in range(8):
             Jn = rollout(s0, K, kff, X, U, alpha, dt, acc, vel, lower, upper, ref_p, ref_v,
                          Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, Xn, Un, True,
-                         work, work_dd)
+                         work, work_m)
             expected = -(alpha * dV1 + alpha * alpha * dV2)
             if Jn < J and (J - Jn) >= 1e-4 * expected:
                 accepted = True

@@ -19,6 +19,7 @@ from wary.controller.mpc.ilqr import rollout, stage_cost
 from wary.controller.mpc.solution import Solution
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
+from wary.controller.problem.reward import PARTS_GRADIENT
 from wary.controller.problem.weights import Weights
 
 
@@ -33,10 +34,8 @@ def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, 
     X = np.empty((H + 1, n))
     X[0] = s0
     lx = np.empty(n)
-    lxx = np.empty((n, n))
-    f = np.empty(d)
-    g = np.empty(d)
-    Hs = np.empty((d, d))
+    wv = np.empty((3, d))
+    wm = np.empty((4, d, d))
     J = 0.0
     for h in range(H):
         for i in range(d):
@@ -47,8 +46,9 @@ def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, 
     grad = np.empty((H, d))
     lam = np.zeros(n)
     for h in range(H, 0, -1):
+        # the gradient alone: L-BFGS never sees a Hessian
         J += stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-                        True, lx, lxx, f, g, Hs)
+                        PARTS_GRADIENT, lx, wm[0], wv, wm)
         for i in range(d):
             p = X[h, i]
             v = X[h, d + i]
@@ -124,5 +124,5 @@ class LBFGSSolver:
                        self.dt, limits.acc, limits.vel, limits.lower, limits.upper, ref_p, ref_v,
                        weights.Q, weights.Qv, weights.Ra, obstacles.kind, obstacles.weight,
                        obstacles.precision, obstacles.margin, obstacles.anchors, obstacles.quad_g,
-                       obstacles.quad_H, obstacles.fade, X, U, False, work, np.zeros((d, d)))
+                       obstacles.quad_H, obstacles.fade, X, U, False, work, np.zeros((4, d, d)))
         return Solution(X, U, float(cost), int(res.nit))

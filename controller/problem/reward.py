@@ -47,6 +47,15 @@ def obstacle_term(kind, weight, P, margin, f, qg, qH, g_out, H_out):
     return obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, False)
 
 
+@njit(cache=True, inline="always")
+def _row_dot(P, i, f):
+    """``(P f)_i``, summed over j in order."""
+    acc = 0.0
+    for j in range(f.shape[0]):
+        acc += P[i, j] * f[j]
+    return acc
+
+
 @njit(cache=True)
 def obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, exact):
     """:func:`obstacle_term` with a choice of Hessian: ``exact`` gives the true (possibly
@@ -54,29 +63,29 @@ def obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, exact):
     """
     d = f.shape[0]
     if kind == KIND_GAUSSIAN:
+        # P f is recomputed where it is needed instead of kept in an array: this runs for every
+        # obstacle at every horizon step of every rollout, where an allocation costs more than d^2
+        # multiplications (the sums are in the same order, so the results are the same to the bit).
         s = 0.0
-        Pf = np.empty(d)
         for i in range(d):
-            acc = 0.0
-            for j in range(d):
-                acc += P[i, j] * f[j]
-            Pf[i] = acc
-            s += f[i] * acc
+            s += f[i] * _row_dot(P, i, f)
         e = weight * np.exp(-s)
         for i in range(d):
-            g_out[i] += -2.0 * e * Pf[i]
+            g_out[i] += -2.0 * e * _row_dot(P, i, f)
         if exact:
             for i in range(d):
+                pf_i = _row_dot(P, i, f)
                 for j in range(d):
-                    H_out[i, j] += e * (4.0 * Pf[i] * Pf[j] - 2.0 * P[i, j])
+                    H_out[i, j] += e * (4.0 * pf_i * _row_dot(P, j, f) - 2.0 * P[i, j])
         elif weight >= 0.0:
             # PSD surrogate: the rank-one part along Pf. Gauss-Newton of the residual
             # sqrt(w) exp(-s/2) gives 2 w e; outside the inflection (s > 1) the exact curvature
             # along Pf, 2 w e (2 - 1/s), is larger and converges faster, so take the larger one.
             scale = 2.0 * e * max(1.0, 2.0 - 1.0 / max(s, 1e-12))
             for i in range(d):
+                pf_i = _row_dot(P, i, f)
                 for j in range(d):
-                    H_out[i, j] += scale * Pf[i] * Pf[j]
+                    H_out[i, j] += scale * pf_i * _row_dot(P, j, f)
         else:
             # Attractive well: keep the convex part 2|w|e P of the exact Hessian.
             for i in range(d):
@@ -112,6 +121,91 @@ def obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, exact):
             H_out[i, j] += qH[i, j]
         g_out[i] += acc
         val += f[i] * (qg[i] + 0.5 * (acc - qg[i]))
+    return val
+
+
+# What :func:`obstacle_term_parts` computes besides the value (the solver's inner loops need
+# different parts: a rollout only the value, L-BFGS the gradient, the Riccati pass both Hessians).
+PARTS_VALUE = 0
+PARTS_GRADIENT = 1
+PARTS_HESSIANS = 2
+
+
+@njit(cache=True, inline="always")
+def obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g_out, He_out, Hp_out, pf):
+    """Value of obstacle ``o``'s term at horizon step ``h`` and feature ``f`` (d,); with ``parts`` >=
+    PARTS_GRADIENT adds its gradient into ``g_out`` (d,), with PARTS_HESSIANS also its exact Hessian
+    into ``He_out`` and the PSD surrogate of :func:`obstacle_term_h` into ``Hp_out`` (d, d).
+
+    The arrays are an :class:`~wary.controller.problem.obstacle_set.ObstacleSet`'s: ``kind``,
+    ``weight``, ``margin`` (n,), ``prec`` (n, d, d), ``qg`` (H+1, n, d), ``qH`` (H+1, n, d, d).
+    The same numbers as :func:`obstacle_term_h` (the same sums in the same order), without the
+    parts not asked for, and indexed in place rather than through views (this runs for every
+    obstacle at every horizon step of every rollout). ``pf`` (d,) is a work buffer.
+    """
+    d = f.shape[0]
+    weight_o = weight[o]
+    if kind[o] == KIND_GAUSSIAN:
+        s = 0.0
+        for i in range(d):
+            acc = 0.0
+            for j in range(d):
+                acc += prec[o, i, j] * f[j]
+            pf[i] = acc
+            s += f[i] * acc
+        e = weight_o * np.exp(-s)
+        if parts == PARTS_VALUE:
+            return e
+        for i in range(d):
+            g_out[i] += -2.0 * e * pf[i]
+        if parts == PARTS_HESSIANS:
+            for i in range(d):
+                for j in range(d):
+                    He_out[i, j] += e * (4.0 * pf[i] * pf[j] - 2.0 * prec[o, i, j])
+            if weight_o >= 0.0:
+                scale = 2.0 * e * max(1.0, 2.0 - 1.0 / max(s, 1e-12))
+                for i in range(d):
+                    for j in range(d):
+                        Hp_out[i, j] += scale * pf[i] * pf[j]
+            else:
+                for i in range(d):
+                    for j in range(d):
+                        Hp_out[i, j] += -2.0 * e * prec[o, i, j]
+        return e
+    if kind[o] == KIND_KEEPOUT:
+        r2 = 0.0
+        for i in range(d):
+            r2 += f[i] * f[i]
+        r = np.sqrt(r2)
+        m = margin[o]
+        if r >= m:
+            return 0.0
+        gap = m - r
+        if r < 1e-12 or parts == PARTS_VALUE:
+            return weight_o * gap * gap
+        for i in range(d):
+            n_i = f[i] / r
+            g_out[i] += -2.0 * weight_o * gap * n_i
+            if parts == PARTS_HESSIANS:
+                for j in range(d):
+                    n_j = f[j] / r
+                    psd = 2.0 * weight_o * n_i * n_j
+                    Hp_out[i, j] += psd
+                    He_out[i, j] += psd
+                    He_out[i, j] -= 2.0 * weight_o * gap * ((1.0 if i == j else 0.0) - n_i * n_j) / r
+        return weight_o * gap * gap
+    # KIND_QUADRATIC
+    val = 0.0
+    for i in range(d):
+        acc = qg[h, o, i]
+        for j in range(d):
+            acc += qH[h, o, i, j] * f[j]
+            if parts == PARTS_HESSIANS:
+                He_out[i, j] += qH[h, o, i, j]
+                Hp_out[i, j] += qH[h, o, i, j]
+        if parts != PARTS_VALUE:
+            g_out[i] += acc
+        val += f[i] * (qg[h, o, i] + 0.5 * (acc - qg[h, o, i]))
     return val
 
 
