@@ -137,6 +137,7 @@ def test_a_planned_collision_is_a_protective_stop_that_resumes_when_clear(planar
     loop.set_detections([big])
     loop.step()
     assert loop.ctl.state == STOPPED and "protective stop" in loop.ctl.reason and "'chair'" in loop.ctl.reason
+    loop.run(0.1, lambda lp: not lp.ctl.status()["braking"])  # a controlled stop first (test_service_brake.py)
     held = len(loop.commands)
     loop.run(0.3)
     assert len(loop.commands) == held and loop.ctl.state == STOPPED  # holds while the plan collides
@@ -154,6 +155,7 @@ def test_malformed_perception_pauses_until_a_valid_message(planar_model_dir):
     loop.perception_ok = False
     loop.step()
     assert loop.ctl.state == STOPPED and "scene/obstacles" in loop.ctl.reason
+    loop.run(0.1, lambda lp: not lp.ctl.status()["braking"])  # a controlled stop first
     n = len(loop.commands)
     loop.run(0.1)
     assert len(loop.commands) == n

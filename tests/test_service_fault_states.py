@@ -83,6 +83,7 @@ def test_perception_in_doubt_pauses_with_the_reason_and_resumes(planar_model_dir
     loop.perception_problem = "test/obstacles in doubt: 1 sample(s) with stamps +3600.000 s off"
     loop.step()
     assert loop.ctl.state == STOPPED and loop.ctl.reason == loop.perception_problem
+    loop.run(0.1, lambda lp: not lp.ctl.status()["braking"])  # a controlled stop first
     n = len(loop.commands)
     loop.run(0.1)
     assert len(loop.commands) == n

@@ -20,10 +20,12 @@ frame).
 
 **Each tick** takes the new inputs (a clock jump, a model offered, obstacles, a goal) and, while a
 motion is in progress and the arm can be commanded, runs the tick pipeline: estimate, solve, check,
-emit (:mod:`.pipeline`, which also says how a motion arrives, settles short or pauses). A stale arm
+emit (:mod:`.pipeline`, which also says how a motion arrives, settles short or pauses). Every stop
+or pause of a stream in progress is a controlled stop: the following ticks send the brake's points
+(:mod:`.brake`) until the commanded velocity is zero, before anything else runs. A stale arm
 (no ``measured_cp`` for ``stale_after``) or an arm not ENABLED/homed or busy stops the motion
-("stopped", with the reason; a new goal is needed). An exception in a tick is a "fault" (the node
-reports it; a new goal tries again).
+("stopped", with the reason; a new goal is needed) and ends the stream, or a brake in progress, at
+once. An exception in a tick is a "fault" (the node reports it; a new goal tries again; no brake).
 
 **Faults of the inputs** (the inbox, :mod:`.inbox` and :mod:`.freshness`, drops duplicates,
 out-of-order samples and suspected clock jumps before they get here):
@@ -59,7 +61,7 @@ from wary.controller.service.inputs import ArmSample, ClockJumpEvent, Inputs, ar
 from wary.controller.service.lag import LagTracker
 from wary.controller.service.model_swap import ModelRuntime, ModelSwap
 from wary.controller.service.motion import Motion, PendingGoal, Stream
-from wary.controller.service.perception import ObstacleTracker, detections_to_obstacles, obstacle_keys
+from wary.controller.service.perception import ObstacleTracker, loop_hint
 from wary.controller.service.pipeline import Command, TickPipeline
 from wary.controller.service.planner import InlinePlanner, RolloutRequest
 from wary.controller.service.settings import ServiceSettings
@@ -71,7 +73,7 @@ log = logging.getLogger("wary.service")
 
 #: the event counts of ``controller/status``, in the order the document shows them
 COUNTS = ("goals", "rejected", "stops", "pauses", "faults", "clamped", "arrivals", "obstacle_updates", "restarts",
-          "clock_jumps", "model_reloads")
+          "clock_jumps", "model_reloads", "brakes")
 
 
 class Controller:
@@ -199,7 +201,7 @@ class Controller:
     def shutdown(self, reason: str = "controller shutting down") -> None:
         """Stop streaming for good (the node calls this when it exits)."""
         if self.machine.busy:
-            self.machine.stop(reason)
+            self.machine.stop(reason, brake=False)  # the node exits: nothing would send the brake's points
 
     def status(self) -> dict:
         """The controller's part of ``controller/status`` (:func:`~.status.controller_status`)."""
@@ -224,14 +226,36 @@ class Controller:
             self._on_goal(inp, now)
         if machine.pending is not None:
             self._install_nominal()
+        if machine.braking:
+            return self._brake_step(now)
         if machine.motion is None and machine.pending is None:
             return None
         if self.arm_problem:
-            machine.stop(self.arm_problem)
+            machine.stop(self.arm_problem, brake=False)
             return None
         if machine.motion is None:  # waiting for the nominal of a new goal
             return None
         return self.pipeline.run(inp, now)
+
+    def _brake_step(self, now: float) -> Command | None:
+        """The controlled stop's next point (meant one period ahead, as a stream's), or None when it ends.
+
+        An arm that cannot be commanded (stale, not ENABLED, ...) ends the brake at once: the controller
+        no longer knows where the arm is, so the arm's own hold takes over.
+        """
+        machine, brake = self.machine, self.machine.brake
+        if self.arm_problem:
+            if machine.busy:
+                machine.stop(self.arm_problem, brake=False)
+            else:
+                machine.cut_brake(self.arm_problem)
+            return None
+        p = brake.step(now + self.settings.period)
+        if p is None:
+            machine.changed()
+            log.info("stopped braking after %.1f mm (from %.0f mm/s)", 1000 * brake.travelled, 1000 * brake.start_speed)
+            return None
+        return Command(self.frame.to_base(p, brake.z if self.frame.dim == 2 else None), brake.orientation, False)
 
     def _observe(self, inp: Inputs, now: float) -> None:
         """Note the arm's pose, age and state for the status; a new clock jump of the arm's streams."""
@@ -243,11 +267,15 @@ class Controller:
             self._on_clock_jump(inp.clock_jump)
 
     def _take_obstacles(self, inp: Inputs) -> None:
+        """A new message to the perception worker; its finished scene swapped in (:mod:`.perception`)."""
+        table = None
         if inp.obstacles is not None and inp.obstacles.seq != self._obstacles_seq:
             self._obstacles_seq = inp.obstacles.seq
-            dets = inp.obstacles.detections
-            if self.tracker.update(detections_to_obstacles(dets, self.frame), obstacle_keys(dets)) != "unchanged":
-                self.counts["obstacle_updates"] += 1
+            table = inp.obstacles.as_table()
+        rt = self.runtime
+        hint = loop_hint(None if inp.pose is None else inp.pose.position, rt.frame, self.machine, rt.dt, rt.horizon)
+        if self.tracker.advance(table, hint, self.planner.perception, self.machine.stream is not None):
+            self.counts["obstacle_updates"] += 1
 
     def _on_clock_jump(self, j: ClockJumpEvent) -> None:
         """The arm's clock jumped (confirmed): a motion in progress stops; a new goal is needed."""
@@ -256,8 +284,9 @@ class Controller:
         self.last_clock_jump = {"key": j.key, "offset_s": round(j.offset_s, 6), "seq": j.seq}
         self.machine.changed()
         if self.machine.busy:
+            # at once, no brake: an arm whose clock changed may have restarted, its stream is not trusted
             self.machine.stop(f"clock jump: {j.key} stamps jumped by {j.offset_s:+.3f} s (the arm's clock changed); "
-                              "a new goal is needed")
+                              "a new goal is needed", brake=False)
 
     def _on_goal(self, inp: Inputs, now: float) -> None:
         """Check the new goal and, when it can be reached, request its nominal rollout."""
@@ -271,7 +300,12 @@ class Controller:
         if not why:
             # a goal while streaming starts from the last command; else from the measured position
             stream = machine.stream
-            start = stream.limiter.c1.copy() if stream is not None else rt.frame.to_task(inp.pose.position)
+            if stream is not None:
+                start = stream.limiter.c1.copy()
+            elif machine.braking:  # the next stream starts where this stop ends
+                start = machine.brake.stop_point
+            else:
+                start = rt.frame.to_task(inp.pose.position)
             why = tool_problem(rt.frame, rt.limits, inp.pose.position, start, st.plane_tolerance)
         if why:
             machine.reject(why)

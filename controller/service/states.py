@@ -20,6 +20,12 @@ The transitions (:class:`StateMachine`)::
     moving  --arrive-->  holding   at the goal, at rest
     any     --stop---->  stopped   the motion is dropped: a new goal is needed
     any     --fault--->  fault     the motion is dropped after an internal error
+
+A **pause**, a **stop** or a **reject** that ends a stream in progress starts a controlled stop
+(:class:`~.brake.Brake`, ``brake``): the tick then sends the brake's points until the commanded
+velocity is zero. A stop for an arm problem (``stop(..., brake=False)``: a stale ``measured_cp``, an
+arm not ENABLED/homed or busy) and a fault end the stream, and any brake in progress, at once
+(:meth:`StateMachine.cut_brake`).
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from enum import StrEnum
 import numpy as np
 from wary.controller.obstacles.claims import GoalClaim
 from wary.controller.problem.arrival import obstacle_fade
+from wary.controller.service.brake import Brake
 from wary.controller.service.goals import fmt_mm
 from wary.controller.service.motion import Motion, PendingGoal, Stream
 from wary.controller.skill import Rollout
@@ -75,6 +82,12 @@ class StateMachine:
         self.stream: Stream | None = None
         self.arrived: Motion | None = None
         self.time_to_goal: float | None = None
+        self.brake: Brake | None = None  # the controlled stop in progress (or the last one, done)
+
+    @property
+    def braking(self) -> bool:
+        """True while a controlled stop sends its points."""
+        return self.brake is not None and not self.brake.done and not self.brake.cut_short
 
     @property
     def busy(self) -> bool:
@@ -93,10 +106,34 @@ class StateMachine:
             self.state, self.reason = state, reason
             self.changes += 1
 
-    def _drop(self) -> None:
+    def _end_stream(self, reason: str, brake: bool = True) -> None:
+        """End the stream in progress: with ``brake``, by a controlled stop from its last command."""
+        st = self.stream
+        if st is None:
+            return
+        self.stream = None
+        lim = st.limiter
+        if not brake or lim.c1 is None or self.braking:
+            return
+        orientation = self.motion.orientation if self.motion is not None else np.array([0.0, 0.0, 0.0, 1.0])
+        self.brake = Brake.start(lim.c1, lim.v1, lim.T1, lim.limits, st.z, orientation, reason)
+        if self.brake.done:
+            return
+        self.counts["brakes"] += 1
+        log.info("braking from %.0f mm/s at %.2f m/s^2 (stop distance %.1f mm)", 1000 * self.brake.start_speed,
+                 self.brake.decel, 1000 * self.brake.predicted_distance)
+
+    def cut_brake(self, why: str) -> None:
+        """End a brake in progress at once (``why``: the arm cannot be commanded); its last point stays sent."""
+        if self.braking:
+            self.brake.cut_short = why
+            log.warning("brake cut short: %s", why)
+            self.changes += 1
+
+    def _drop(self, reason: str = "", brake: bool = True) -> None:
+        self._end_stream(reason, brake)
         self.motion = None
         self.pending = None
-        self.stream = None
 
     # ------------------------------------------------------------------------------ a new goal
 
@@ -109,7 +146,7 @@ class StateMachine:
     def reject(self, why: str) -> None:
         """The goal cannot be reached (``why``): nothing is in progress any more."""
         self.counts["rejected"] += 1
-        self._drop()
+        self._drop(f"goal rejected: {why}")
         self.enter(State.STOPPED, f"goal rejected: {why}")
 
     def hold(self) -> None:
@@ -158,7 +195,7 @@ class StateMachine:
         if not mo.paused:
             self.counts["pauses"] += 1
         mo.paused = reason
-        self.stream = None
+        self._end_stream(reason)
         self.enter(State.STOPPED, reason)
 
     def arrive(self, now: float) -> None:
@@ -172,14 +209,18 @@ class StateMachine:
         log.info("at the goal after %.2f s", self.time_to_goal)
         self.enter(State.HOLDING)
 
-    def stop(self, reason: str) -> None:
-        """Drop the motion for ``reason``: a new goal is needed."""
-        self._drop()
+    def stop(self, reason: str, brake: bool = True) -> None:
+        """Drop the motion for ``reason``: a new goal is needed. A stream in progress brakes (with ``brake``)
+        or ends at once (and so does a brake in progress)."""
+        if not brake:
+            self.cut_brake(reason)
+        self._drop(reason, brake)
         self.counts["stops"] += 1
         self.enter(State.STOPPED, reason)
 
     def fault(self, reason: str) -> None:
-        """Drop everything after an internal error (``reason``)."""
-        self._drop()
+        """Drop everything after an internal error (``reason``): no brake, the stream ends at once."""
+        self.cut_brake(reason)
+        self._drop(reason, brake=False)
         self.counts["faults"] += 1
         self.enter(State.FAULT, reason)

@@ -67,6 +67,8 @@ def controller_status(machine: StateMachine, pipeline: TickPipeline, *, goal_bas
         "iterations": int(pipeline.last_iterations),
         "plan_min_clearance_m": _finite(pipeline.last_min_clearance),
         "predicted_contact": pipeline.predicted_contact,
+        "braking": machine.braking,
+        "brake": None if machine.brake is None else machine.brake.status(),
         "last_clock_jump": last_clock_jump,
         "model_loaded": model_info,
         "model_pending": model_pending,
