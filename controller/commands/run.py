@@ -11,7 +11,8 @@ from wary.controller.commands.stop_signals import on_stop_signals
 # defaults; the ones the help quotes are checked against it by the tests (tests/test_cli_options.py).
 FLAGS = {f: "--" + f.replace("_", "-") for f in (
     "arm", "namespace", "rate", "horizon", "max_iter", "plane_origin", "servo_lag", "adapt_lag", "max_servo_lag",
-    "filter_time", "stale_after", "goal_tolerance", "obstacles_key", "collision_window", "plan_rate", "arm_wait")}
+    "filter_time", "stale_after", "goal_tolerance", "obstacles_key", "collision_window", "plan_rate", "arm_wait",
+    "max_obstacles", "max_detections")}
 
 
 def add_parser(sub) -> None:
@@ -42,6 +43,12 @@ def add_parser(sub) -> None:
                    help="stop when no measured_cp arrived for this long, s (default 0.05)")
     p.add_argument("--goal-tolerance", type=float, metavar="M", help="arrival tolerance, m (default 0.001)")
     p.add_argument("--obstacles-key", metavar="KEY", help="perception key (default scene/obstacles)")
+    p.add_argument("--max-obstacles", type=int, metavar="K",
+                   help="the most obstacles in the solver: the nearest along the plan of those within the horizon's "
+                        "reach (default 16; the safety check sees all within reach)")
+    p.add_argument("--max-detections", type=int, metavar="N",
+                   help="read at most N detections of one perception message, drop the rest with a counted warning "
+                        "(default 1000)")
     p.add_argument("--collision-window", type=float, metavar="S",
                    help="a planned contact this soon is a protective stop, s (default 0.2; >= H dt: the whole horizon)")
     p.add_argument("--plan-rate", type=float, metavar="HZ",

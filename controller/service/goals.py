@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 from wary.controller.model.types import Model
-from wary.controller.obstacles.claims import GoalClaim, goal_claims, refusal
+from wary.controller.obstacles.claims import GoalClaim, refusal
 from wary.controller.problem.limits import Limits
 from wary.controller.service.frames import TaskFrame
 from wary.controller.service.perception import ObstacleTracker
@@ -94,9 +94,10 @@ def tool_problem(frame: TaskFrame, limits: Limits, tool_base: np.ndarray, start:
 def obstacle_problem(tracker: ObstacleTracker, goal: np.ndarray, Q: np.ndarray) -> str:
     """Why the goal (d,) m cannot be reached because of an obstacle ("" if it can): inside a keep-out.
 
-    ``tracker``: the obstacles now; ``Q`` (d, d) the tracking weight, 1/m^2.
+    ``tracker``: the obstacles now (every detection read whose reach covers the goal, culled or not);
+    ``Q`` (d, d) the tracking weight, 1/m^2.
     """
-    return refusal(goal_claims(tracker.terms, goal, Q))
+    return refusal(list(tracker.goal_claims(goal, Q)))
 
 
 def reach_claims(tracker: ObstacleTracker, goal: np.ndarray, Q: np.ndarray) -> tuple[GoalClaim, ...]:
@@ -104,4 +105,4 @@ def reach_claims(tracker: ObstacleTracker, goal: np.ndarray, Q: np.ndarray) -> t
 
     Call it with the obstacles oriented along the motion's nominal (``tracker.orient``).
     """
-    return tuple(c for c in goal_claims(tracker.terms, goal, Q) if not c.keepout)
+    return tuple(c for c in tracker.goal_claims(goal, Q) if not c.keepout)

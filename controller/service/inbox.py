@@ -1,6 +1,8 @@
 """Latest-sample holders that the Zenoh callbacks write and the control loop reads.
 
-Each callback takes its arrival time (receiver's monotonic clock) first, decodes the payload,
+Each callback takes its arrival time (receiver's monotonic clock) first, decodes the payload (a
+``scene/obstacles`` message with the compiled reader of :mod:`wary.controller.wire.detections`,
+at most ``max_detections`` of its detections: the rest are counted and never read),
 checks it (a frame other than ``<arm>_base`` or none is refused), passes its stamp through the
 topic's :class:`~.freshness.StampFilter` (zero stamps, duplicates, out-of-order samples and
 suspected clock jumps are dropped; see :mod:`.freshness`), and stores the newest valid sample
@@ -52,6 +54,7 @@ from wary.controller.service.freshness import (
 from wary.controller.service.inputs import ArmSample, ClockJumpEvent, DetectionsSample, GoalSample, Inputs, PoseSample
 from wary.controller.wire import codec
 from wary.controller.wire.counters import Counters
+from wary.controller.wire.detections import decode_detection_table
 from wary.controller.wire.errors import DecodeError
 
 log = logging.getLogger("wary.service")
@@ -87,11 +90,16 @@ class Inbox:
     keys: topic -> Zenoh key, for the log messages.
     options: the stamp filters' parameters.
     arm_wait: s a goal is held for the arm's first ``measured_cp`` and ``operating_state`` (see the module doc).
+    max_detections: the most detections read of one ``scene/obstacles`` message (the rest are counted
+        in ``truncated_messages`` and ``truncated_detections`` and never read).
     """
 
     def __init__(self, frame_id: str, keys: dict[str, str] | None = None, options: FreshnessOptions | None = None,
-                 arm_wait: float = 2.0):
+                 arm_wait: float = 2.0, max_detections: int = 1000):
         opt = options or FreshnessOptions()
+        self.max_detections = int(max_detections)
+        self.truncated_messages = 0
+        self.truncated_detections = 0
         self.frame_id = frame_id
         self.arm_wait = float(arm_wait)
         self._gap = opt.late_after  # s: a longer silence of measured_cp restarts its steady stream
@@ -215,22 +223,37 @@ class Inbox:
         arrival = time.monotonic()
         self.received.bump(OBSTACLES)
         try:
-            msg = codec.decode_detections(sample.payload.to_bytes())
+            table = decode_detection_table(sample.payload.to_bytes(), self.max_detections)
         except Exception as exc:
             with self._lock:
                 self._malformed_obstacles = True
             return self._drop(OBSTACLES, "malformed", str(exc))
-        if not self._frame_ok(OBSTACLES, msg.frame_id):
+        if not self._frame_ok(OBSTACLES, table.frame_id):
             with self._lock:
                 self._malformed_obstacles = True
             return None
+        if table.truncated:
+            self._truncate(table)
         def store() -> None:
             self._obstacles_seq += 1
-            self._obstacles = DetectionsSample(msg.detections, arrival, self._obstacles_seq)
+            self._obstacles = DetectionsSample((), arrival, self._obstacles_seq, table)
             self._malformed_obstacles = False
 
-        self._filtered(OBSTACLES, msg.stamp, arrival, store)
+        self._filtered(OBSTACLES, table.stamp, arrival, store)
         return None
+
+    def _truncate(self, table) -> None:
+        """A message beyond ``max_detections``: its first ones are kept, the rest dropped unread (counted)."""
+        with self._lock:
+            self.truncated_messages += 1
+            self.truncated_detections += table.truncated
+            n = self.truncated_messages
+        now = time.monotonic()
+        if now - self._warned.get((OBSTACLES, "truncated"), -np.inf) >= WARN_PERIOD:
+            self._warned[(OBSTACLES, "truncated")] = now
+            log.warning("%s: a message of %d detections, more than --max-detections %d: the first %d kept, "
+                        "%d dropped unread (%d such messages so far)", self.keys.get(OBSTACLES, OBSTACLES),
+                        table.total, self.max_detections, len(table), table.truncated, n)
 
     def on_goal(self, sample) -> None:
         arrival = time.monotonic()

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from wary.controller.wire.codec import Detection
+from wary.controller.wire.detections import DetectionTable
 
 
 @dataclass(frozen=True)
@@ -39,11 +40,20 @@ class ArmSample:
 
 @dataclass(frozen=True)
 class DetectionsSample:
-    """A ``scene/obstacles`` message: detections (3-D, base frame), ``arrival`` s, ``seq``."""
+    """A ``scene/obstacles`` message: detections (3-D, base frame), ``arrival`` s, ``seq``.
+
+    The inbox gives the decoded ``table`` (:class:`~wary.controller.wire.detections.DetectionTable`,
+    at most ``max_detections`` rows) and no ``detections``; tests and scripts may give either.
+    """
 
     detections: tuple[Detection, ...]
     arrival: float
     seq: int
+    table: DetectionTable | None = None
+
+    def as_table(self) -> DetectionTable:
+        """The detections as a table (the inbox's own, or built from ``detections``)."""
+        return self.table if self.table is not None else DetectionTable.of(self.detections)
 
 
 @dataclass(frozen=True)

@@ -45,9 +45,12 @@ class ModelRuntime:
         """
         s = model.settings
         horizon = settings.horizon or s.horizon
-        return cls(model, catalogue, TaskFrame(model.dim, np.array(settings.plane_origin, float)),
-                   ILQRSolver(horizon, s.dt, settings.max_iter or s.max_iter, s.tol), s.weights(model.q), s.limits,
-                   ObstacleTracker(catalogue, model.dim, horizon), horizon)
+        frame = TaskFrame(model.dim, np.array(settings.plane_origin, float))
+        weights = s.weights(model.q)
+        tracker = ObstacleTracker(catalogue, model.dim, horizon, frame=frame, vel=s.limits.vel, dt=s.dt, Q=weights.Q,
+                                  max_obstacles=settings.max_obstacles)
+        return cls(model, catalogue, frame, ILQRSolver(horizon, s.dt, settings.max_iter or s.max_iter, s.tol), weights,
+                   s.limits, tracker, horizon)
 
     @property
     def dim(self) -> int:

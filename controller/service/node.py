@@ -18,7 +18,9 @@ latency to the compute time instead of up to a period of waiting.
 The status JSON holds the controller's part (:meth:`.control.Controller.status`: state, reason,
 goal, distance to goal, obstacles with class, distance and clearance, ...) and ``loop`` (rate,
 latency p50/p99, gaps, deadline misses; see :mod:`.figures`), ``received`` and ``dropped``
-message counts per input, ``inputs`` (per input: the stamp filter's verdict counts, clock jumps,
+message counts per input, ``perception`` (the detections of the message in use: received, read,
+culled, in the solver, in the safety check; messages truncated at ``max_detections``:
+:mod:`.perception`), ``inputs`` (per input: the stamp filter's verdict counts, clock jumps,
 doubt, lag excess and drops by reason, and for goals the last ``held`` one; :mod:`.inbox`),
 ``model`` (the directory) and ``model_watch`` (what is on disk: :mod:`.model_watch`),
 ``arm_name``, ``seq`` and ``stamp`` (sender's wall clock).
@@ -91,7 +93,7 @@ class ServiceNode:
         self.nominal_key = keys.key(None, keys.CONTROLLER_NOMINAL, namespace=settings.namespace)
         self.plans = PlanOutbox(self.frame_id, settings.plan_rate)
         self.inbox = Inbox(self.frame_id, self.keys, FreshnessOptions(late_after=settings.stale_after),
-                           arm_wait=settings.arm_wait)
+                           arm_wait=settings.arm_wait, max_detections=settings.max_detections)
         self._next_state_query = 0.0  # s, monotonic: when to ask the arm for its state again
         self._stop = threading.Event()
         self._status_seq = 0
@@ -167,6 +169,8 @@ class ServiceNode:
         doc["received"] = self.inbox.received.snapshot()
         doc["dropped"] = self.inbox.dropped.snapshot()
         doc["inputs"] = self.inbox.freshness()
+        doc["perception"] = {**self.controller.tracker.summary(), "truncated": self.inbox.truncated_messages,
+                             "truncated_detections": self.inbox.truncated_detections}
         doc["arm_name"] = self.settings.arm
         doc["model"] = self.model_dir
         doc["model_watch"] = self.watcher.status()

@@ -43,6 +43,10 @@ class ServiceSettings(BaseModel):
         (a Zenoh query, which ``wary sim`` answers) every ``state_query_period`` s (0: never).
     plan_rate: ``controller/plan`` publications per second while a motion streams (0: no plan, and no
         ``controller/nominal``, is published).
+    max_obstacles: the most obstacles in the solver: the nearest by clearance along the plan, of those
+        within reach of the horizon (:mod:`.perception`); the FCL check sees every one within reach.
+    max_detections: the most detections read of one ``scene/obstacles`` message; the rest are
+        dropped unread, and counted (``perception.truncated``).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -69,6 +73,8 @@ class ServiceSettings(BaseModel):
     plan_rate: float = Field(20.0, ge=0.0, le=500.0)
     arm_wait: float = Field(2.0, ge=0.0, le=60.0)
     state_query_period: float = Field(0.2, ge=0.0, le=60.0)
+    max_obstacles: int = Field(16, ge=1, le=256)
+    max_detections: int = Field(1000, ge=1, le=100_000)
 
     @field_validator("plane_origin")
     @classmethod
