@@ -38,6 +38,11 @@ class DemoProblem:
     positions: (n, d) obstacle positions, m.
     frames: (n, d, d) path-frame axes of each obstacle (see :mod:`wary.controller.problem.path_frame`):
         class covariances are learned in that frame; None means world axes.
+    tracks: optional (N+1, n, d) obstacle positions at each control step (m), when the demonstration
+        recorded its obstacles' motion: the closed loop replays them (step k plans with entry k over its
+        whole horizon, as the controller holds the latest detection). None: they stand at ``positions``.
+    track_frames: (N+1, n, d, d) the path frames at each step's positions (the controller re-orients a
+        term whenever its obstacle moves); required with ``tracks`` unless ``frames`` is None.
     """
 
     name: str
@@ -48,6 +53,8 @@ class DemoProblem:
     classes: tuple[str, ...]
     positions: np.ndarray
     frames: np.ndarray | None = None
+    tracks: np.ndarray | None = None
+    track_frames: np.ndarray | None = None
 
     @property
     def n_steps(self) -> int:
@@ -61,21 +68,31 @@ class DemoProblem:
 
 def _obstacle_arrays(problem: DemoProblem, layout: ParamLayout, theta: np.ndarray,
                      fixed: dict[str, ClassParams], signs: dict[str, float], derivs: bool):
+    # with recorded motion, precisions (and their derivatives) are per step: (T, n, d, d[, P])
     d = layout.dim
     n = len(problem.classes)
     learned = layout.unpack(theta, signs)
+    if problem.frames is None:
+        frames = np.broadcast_to(np.eye(d), (1, n, d, d))
+    elif problem.tracks is not None:
+        frames = problem.track_frames
+    else:
+        frames = problem.frames[None]
+    T = frames.shape[0]
     weight = np.zeros(n)
-    prec = np.zeros((n, d, d))
+    prec = np.zeros((T, n, d, d))
     dW = np.zeros((n, layout.size))
-    dP = np.zeros((n, d, d, layout.size))
+    dP = np.zeros((T, n, d, d, layout.size))
     for o, c in enumerate(problem.classes):
         params = learned.get(c) or fixed[c]
-        E = np.eye(d) if problem.frames is None else problem.frames[o]
+        E = frames[:, o]
         weight[o] = params.weight
-        prec[o] = to_world(params.precision, E)
+        for t in range(T):  # step by step: bit for bit the planner's to_world
+            prec[t, o] = to_world(params.precision, E[t])
         if derivs and c in learned:
             dW[o], dP_local = layout.class_derivatives(theta, c, signs.get(c, 1.0))
-            dP[o] = np.einsum("ij,jkp,lk->ilp", E, dP_local, E)
+            for t in range(T):
+                dP[t, o] = np.einsum("ij,jkp,lk->ilp", E[t], dP_local, E[t])
     return weight, prec, dW, dP
 
 
@@ -92,7 +109,8 @@ def simulate(problem: DemoProblem, settings: ControllerSettings, layout: ParamLa
         problem.s0, problem.ref_p, problem.ref_v, problem.n_steps,
         horizon=settings.horizon, dt=settings.dt, weights=settings.weights(q), limits=settings.limits,
         kind=np.full(n, KIND_GAUSSIAN), weight=weight, precision=prec, margin=np.zeros(n),
-        positions=problem.positions, max_iter=settings.max_iter, tol=settings.tol,
+        positions=problem.positions if problem.tracks is None else problem.tracks,
+        max_iter=settings.max_iter, tol=settings.tol,
         param_derivs=(layout.q_derivatives(theta), dW, dP) if derivs else None,
     )
 

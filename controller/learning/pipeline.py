@@ -100,7 +100,14 @@ def demo_problem(demo: Demonstration, skill, settings: ControllerSettings) -> De
     s0 = np.concatenate([demo.x[0], np.zeros(demo.dim)])
     classes = tuple(o.class_name for o in demo.obstacles)
     positions = np.array([o.position for o in demo.obstacles], float).reshape(len(classes), demo.dim)
-    return DemoProblem(demo.name, s0, ref.x, ref.v, target, classes, positions, path_frames(ref.x, positions))
+    tracks = track_frames = None
+    if demo.motions:  # the obstacles' recorded motion, replayed by the IOC's closed loop at each step
+        at = demo.t[0] + times
+        tracks = np.stack([np.broadcast_to(positions[o], (len(times), demo.dim)) if demo.motion(o) is None
+                           else demo.motion(o).at(at, positions[o]) for o in range(len(classes))], axis=1)
+        track_frames = np.stack([path_frames(ref.x, p) for p in tracks])
+    return DemoProblem(demo.name, s0, ref.x, ref.v, target, classes, positions, path_frames(ref.x, positions),
+                       tracks, track_frames)
 
 
 def min_clearance(path: np.ndarray, position: np.ndarray) -> float:
@@ -156,7 +163,8 @@ def with_standoffs(problem: DemoProblem, standoffs: dict[str, float]) -> DemoPro
     s = np.array([standoffs.get(c, 0.0) for c in problem.classes], float)
     if not np.any(s) or problem.frames is None:
         return problem
-    return replace(problem, positions=problem.positions - s[:, None] * problem.frames[:, :, 0])
+    tracks = None if problem.tracks is None else problem.tracks - s[None, :, None] * problem.track_frames[:, :, :, 0]
+    return replace(problem, positions=problem.positions - s[:, None] * problem.frames[:, :, 0], tracks=tracks)
 
 
 def response_signs(problems: list[DemoProblem], classes: list[str],

@@ -83,18 +83,18 @@ def _arrival(X, k, d, goal, tol, speed, after, rest_after, rest_steps, rest):
 # nogil: IOC runs one closed loop per demonstration on several threads at once.
 @njit(cache=True, nogil=True)
 def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upper, Q, Qv, Ra, kind,
-                weight, prec, margin, positions, max_iter, tol, want_sens, dQ, dW, dP,
+                weight, prec_track, margin, positions, max_iter, tol, want_sens, dQ, dW, dP_track,
                 goal, stop_tol, stop_speed, stop_after, rest_after, rest_steps, X_out, U_out, S_out, iters_out):
+    # positions (T, n, d), prec_track (T, n, d, d), dP_track (T, n, d, d, P): the obstacles at each step
+    # (T = 1: static); step k sees entry min(k, T - 1) over its whole horizon, as the controller holds
+    # the latest detection over its horizon
     d = ref_p.shape[1]
     n = 2 * d
     n_ref = ref_p.shape[0]
     n_obs = kind.shape[0]
     n_par = dQ.shape[2]
+    n_track = positions.shape[0]
     anchors = np.empty((H + 1, n_obs, d))
-    for h in range(H + 1):
-        for o in range(n_obs):
-            for i in range(d):
-                anchors[h, o, i] = positions[o, i]
     qg = np.zeros((H + 1, n_obs, d))
     qH = np.zeros((H + 1, n_obs, d, d))
     rp = np.empty((H + 1, d))
@@ -111,6 +111,14 @@ def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upp
     S_out[0] = 0.0
     rest = 0
     for k in range(n_steps):
+        at = min(k, n_track - 1)
+        prec = prec_track[at]
+        dP = dP_track[at]
+        if k == 0 or at == k:
+            for h in range(H + 1):
+                for o in range(n_obs):
+                    for i in range(d):
+                        anchors[h, o, i] = positions[at, o, i]
         for h in range(H + 1):
             j = min(k + h, n_ref - 1)
             fw[h] = ref_fade[min(k + h, ref_fade.shape[0] - 1)]
@@ -188,8 +196,11 @@ def run_static(
     ----------
     s0: (2d,) initial state. ref_p, ref_v: (K+1, d) nominal rollout sampled at ``dt``.
     kind, weight, margin: (n,) obstacle terms; precision: (n, d, d); positions: (n, d), m.
-    param_derivs: optional (dQ (d, d, P), dW (n, P), dP (n, d, d, P)); when given, the
-        trajectory carries ``S`` = dX/dtheta (N+1, 2d, P).
+        Moving obstacles (a demonstration's recorded motion): positions (T, n, d) and precision
+        (T, n, d, d) (or (n, d, d)) per step; step k plans with entry min(k, T-1) over its whole
+        horizon, as the controller holds the latest detection.
+    param_derivs: optional (dQ (d, d, P), dW (n, P), dP (n, d, d, P) or per step (T, n, d, d, P));
+        when given, the trajectory carries ``S`` = dX/dtheta (N+1, 2d, P).
     fade: (F,) weight of the obstacle terms at each step from the nominal's start (past its last
         value, the last value holds); default the arrival fade
         :func:`~wary.controller.problem.arrival.obstacle_fade` (1 along the nominal, to 0 after it).
@@ -207,12 +218,24 @@ def run_static(
     S = np.zeros((n_steps + 1, 2 * d, n_par))
     iters = np.zeros(n_steps, np.int64)
     ref_p = np.ascontiguousarray(ref_p, float)
+    track = np.asarray(positions, float)
+    track = track.reshape(n_obs, d)[None] if track.ndim < 3 else track
+    prec = np.asarray(precision, float)
+    prec = prec.reshape(n_obs, d, d)[None] if prec.ndim < 4 else prec
+    dP = dP[None] if dP.ndim == 4 else dP
+    if track.shape[1:] != (n_obs, d) or prec.shape[1:] != (n_obs, d, d) or dP.shape[1:] != (n_obs, d, d, n_par):
+        raise ValueError(f"positions, precision, dP: expected (T,) + {(n_obs, d)}, {(n_obs, d, d)}, "
+                         f"{(n_obs, d, d, n_par)}, got {track.shape}, {prec.shape}, {dP.shape}")
+    steps = {track.shape[0], prec.shape[0], dP.shape[0]} - {1}
+    if len(steps) > 1:
+        raise ValueError(f"positions, precision, dP: expected one number of steps (or 1), got {sorted(steps)}")
+    T = steps.pop() if steps else 1
+    track, prec, dP = (np.ascontiguousarray(np.broadcast_to(a, (T, *a.shape[1:]))) for a in (track, prec, dP))
     done, code = _run_static(
         np.asarray(s0, float), ref_p, np.ascontiguousarray(ref_v, float), _fade(ref_p, float(dt), fade),
         int(n_steps), int(horizon), float(dt), limits.acc, limits.vel, limits.lower, limits.upper,
         weights.Q, weights.Qv, weights.Ra, np.asarray(kind, np.int64), np.asarray(weight, float),
-        np.ascontiguousarray(precision, float).reshape(n_obs, d, d), np.asarray(margin, float),
-        np.ascontiguousarray(positions, float).reshape(n_obs, d), int(max_iter), float(tol),
+        prec, np.asarray(margin, float), track, int(max_iter), float(tol),
         param_derivs is not None, dQ, dW, dP, *_arrival_args(until, d, float(dt)), X, U, S, iters,
     )
     n = done + 1
