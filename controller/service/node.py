@@ -47,6 +47,7 @@ from wary.controller.service.model_watch import ModelWatcher, load_consistently
 from wary.controller.service.plan_wire import PlanOutbox
 from wary.controller.service.settings import ServiceSettings
 from wary.controller.wire import codec, keys
+from wary.controller.wire.detections import decode_detection_table
 
 log = logging.getLogger("wary.service")
 
@@ -106,6 +107,8 @@ class ServiceNode:
         self._plan_failed = False
         t = time.perf_counter()
         codec.typestore()
+        # the compiled detections reader loads (or compiles) on its first call: not in the first message's callback
+        decode_detection_table(codec.encode_detections(codec.DetectionArray((), 1.0, self.frame_id)))
         self.controller.warm_up()
         runtime = self.controller.runtime
         log.info("model %s (%d-D, H=%d, dt=%g s, max_iter %d) ready in %.1f s", self.model_dir, model.dim,
