@@ -1,0 +1,211 @@
+"""Benchmark a cluttered scene: ``wary run`` against ``wary sim`` while perception floods it with detections.
+
+Prints one JSON object. Each phase starts new processes: ``wary sim --enabled`` (no scene) and
+``wary run --obstacles-key bench/clutter`` with the model learned from the shipped planar
+demonstrations (the cached one), on the ``wary demo`` plane. This process homes the arm onto the
+start of the cat/chair scene, then publishes a ``vision_msgs/Detection3DArray`` on the obstacles key
+at ``rate`` Hz (:class:`tests.support.clutter.ClutterPublisher`: pre-encoded messages, a fresh
+stamp each, positions moved by 1 mm of detector noise between messages) and sends goals back and
+forth between the scene's start and goal for ``--seconds`` (default 20), as ``bench/loop.py`` does.
+
+The phases (``--phases``, default all):
+
+* ``far``: N = 0, 10, 30, 100, 300, 1000 detections at 10 Hz and at 30 Hz, every one at least 30 cm
+  outside the model's workspace box (``tests.support.clutter.far_detections``; labels cat, chair,
+  marker and three unknown ones): irrelevant to any motion. N = 0 at each rate is the baseline;
+* ``near``: markers beside the nominal path, 3.5-5 cm from it, within the reach of their class, so
+  that the solver and the safety check do work: 16 near (all in the solver at the default
+  ``--max-obstacles 16``), 16 near among 300 far at 10 Hz, and 48 near among 300 far (16 in the
+  solver, 48 in the check).
+
+Per phase: ``rate_hz`` (``servo_cp`` per second of streaming), ``latency_p50_ms``/``latency_p99_ms``
+(``measured_cp`` arrival -> ``servo_cp``), ``gap_p99_ms``, ``deadline_misses``, ``compute_p50_ms``/
+``compute_p99_ms`` (the tick's own compute), all as the controller measures them
+(``controller/status`` ``loop.run``); ``restarts`` (streams restarted after a stall), ``goals``,
+``reached`` (goals that ended ``holding``), ``outcomes``, and ``perception`` (the status's counts of
+the last message: received, culled, in the solver, in the safety check), the publisher's messages
+and late wake-ups, the load average. ``compare`` puts each far phase against the N = 0 phase of its
+rate measured in the same run: rate, gap p99 difference (ms), latency p99 ratio.
+
+Opt out with ``WARY_SKIP_CLUTTER_BENCH=1``: it then prints ``{"skipped": ...}``.
+
+    python bench/clutter.py [--seconds 20] [--phases far,near] [--far 0,300] [--rates 10] [--cache-dir DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from wary.controller.client.controller import ControllerClient, wait_until  # noqa: E402
+from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback  # noqa: E402
+from wary.controller.formats.plane import to_base  # noqa: E402
+from wary.controller.formats.scene import load_scene  # noqa: E402
+from wary.controller.learning.cache import cached_model  # noqa: E402
+from wary.controller.model.files import read_model  # noqa: E402
+from wary.controller.service.goals import nominal_duration  # noqa: E402
+from wary.controller.tasks.demo import APPROACH_HEIGHT, DEMO_PLANE_ORIGIN, examples_root  # noqa: E402
+
+from tests.support.clutter import ClutterPublisher, far_detections, near_detections  # noqa: E402
+
+KEY = "bench/clutter"
+FAR_COUNTS = (0, 10, 30, 100, 300, 1000)
+RATES = (10.0, 30.0)
+NEAR_PHASES = ((16, 0), (16, 300), (48, 300))  # (near, far), at 10 Hz
+
+
+def scene_ends() -> tuple[np.ndarray, np.ndarray]:
+    """The cat/chair scene's start and goal, task coordinates (2,) m."""
+    scene = load_scene(examples_root() / "heldout" / "scenes" / "cat_chair.yaml")
+    return np.array(scene.start, float), np.array(scene.goal, float)
+
+
+def nominal(model, start, goal) -> np.ndarray:
+    dt = model.settings.dt
+    n = round(nominal_duration(model, start, goal, 0.5) / dt)
+    return model.skill.rollout(start, goal, n * dt, dt).x
+
+
+def run_phase(model_dir: Path, far: list, near: list, rate: float, seconds: float, extra: tuple[str, ...] = ()
+              ) -> dict:
+    """One phase with new processes: ``far`` + ``near`` detections at ``rate`` Hz for ``seconds`` of motions."""
+    start, goal = scene_ends()
+    origin = np.array(DEMO_PLANE_ORIGIN)
+    ends = [to_base(start, origin)[0], to_base(goal, origin)[0]]
+    po = [str(v) for v in DEMO_PLANE_ORIGIN]
+    sim_port, ctl_port = free_tcp_port(), free_tcp_port()
+    sim = WaryProcess("sim", "--enabled", "--plane-origin", *po, "--listen", loopback(sim_port), name="sim")
+    ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--obstacles-key", KEY,
+                      "--listen", loopback(ctl_port), "--connect", loopback(sim_port), *extra, name="run")
+    client = pub = None
+    goals, outcomes, reasons = 0, {}, []
+    try:
+        sim.start()
+        ctl.start()
+        client = ControllerClient([loopback(sim_port), loopback(ctl_port)], obstacles_key=KEY)
+        if not (wait_until(lambda: client.pose is not None, 60) and wait_until(lambda: client.status is not None, 60)):
+            raise RuntimeError("simulator or controller did not start:\n" + sim.log_text() + ctl.log_text())
+        if not client.enable_and_home(30):
+            raise RuntimeError(f"the arm did not home: {client.state}")
+        for target in (ends[0] + np.array([0.0, 0.0, APPROACH_HEIGHT]), ends[0]):
+            if not client.move_to(target, 5e-4, 30):
+                raise RuntimeError("move_cp to the start did not arrive")
+        wait_until(lambda: client.status["arm_problem"] == "", 5)
+        pub = ClutterPublisher(client.session, KEY, far, near, rate=rate).start()
+        time.sleep(1.0)  # the controller has taken the clutter in before the first goal
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            client.send_goal(ends[(goals + 1) % 2])
+            goals += 1
+            client.wait_state(("moving",), 5)
+            end = client.wait_state(("holding", "stopped", "fault"), 30)
+            state = "timeout" if end is None else end["state"]
+            outcomes[state] = outcomes.get(state, 0) + 1
+            if end is not None and end["reason"]:
+                reasons.append(end["reason"])
+            if state != "holding":
+                break  # the next goal would start from wherever this one ended
+        status = client.fresh_status(3.0) or client.status
+    finally:
+        if pub is not None:
+            pub.close()
+        if client is not None:
+            client.close()
+        for p in (ctl, sim):
+            p.stop()
+            p.cleanup()
+    run = status["loop"]["run"]
+    return {
+        "far": len(far), "near": len(near), "rate_hz_published": rate,
+        "rate_hz": run["rate_hz"],
+        "latency_p50_ms": run["latency_p50_ms"],
+        "latency_p99_ms": run["latency_p99_ms"],
+        "gap_p99_ms": run["gap_p99_ms"],
+        "gap_max_ms": run["gap_max_ms"],
+        "deadline_misses": run["deadline_misses"],
+        "commands": status["loop"]["commands"],
+        "compute_p50_ms": run["compute_p50_ms"],
+        "compute_p99_ms": run["compute_p99_ms"],
+        "restarts": status["counts"]["restarts"],
+        "goals": goals,
+        "reached": outcomes.get("holding", 0),
+        "all_reached": outcomes.get("holding", 0) == goals,
+        "outcomes": outcomes,
+        "stop_reasons": reasons,
+        "perception": status.get("perception"),
+        "dropped": status["dropped"],
+        "published": pub.sent if pub is not None else 0,
+        "publisher_late": pub.late if pub is not None else 0,
+        "loadavg_1min": round(os.getloadavg()[0], 2),
+    }
+
+
+def compare(phase: dict, base: dict) -> dict:
+    """A far phase against the N = 0 phase at the same rate."""
+    return {
+        "rate_hz": phase["rate_hz"], "base_rate_hz": base["rate_hz"],
+        "gap_p99_minus_base_ms": round(phase["gap_p99_ms"] - base["gap_p99_ms"], 3),
+        "latency_p99_ratio": round(phase["latency_p99_ms"] / base["latency_p99_ms"], 3),
+        "all_reached": phase["all_reached"], "restarts": phase["restarts"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=20.0, help="how long to keep the controller moving, per phase")
+    ap.add_argument("--phases", default="far,near", help="far, near or both (comma-separated)")
+    ap.add_argument("--far", default=",".join(map(str, FAR_COUNTS)), help="far counts of the far phases")
+    ap.add_argument("--rates", default=",".join(f"{r:g}" for r in RATES), help="publication rates of the far phases")
+    ap.add_argument("--cache-dir", type=Path, help="model cache root (default: the user cache dir)")
+    ap.add_argument("--run-arg", action="append", default=[], help="an extra argument for wary run (repeatable)")
+    args = ap.parse_args()
+    if os.environ.get("WARY_SKIP_CLUTTER_BENCH"):
+        print(json.dumps({"skipped": "WARY_SKIP_CLUTTER_BENCH is set"}))
+        return 0
+    model_dir, _ = cached_model(examples_root() / "demos", args.cache_dir)
+    model = read_model(model_dir)
+    lim = model.settings.limits
+    start, goal = scene_ends()
+    path = nominal(model, start, goal)
+    rng = np.random.default_rng(7)
+    far_all = far_detections(lim.lower, lim.upper, max(FAR_COUNTS), rng, plane_origin=DEMO_PLANE_ORIGIN)
+    phases = [p.strip() for p in args.phases.split(",") if p.strip()]
+    extra = tuple(args.run_arg)
+    out: dict = {"far": [], "near": [], "compare": {}}
+    t0 = time.monotonic()
+    if "far" in phases:
+        counts = [int(v) for v in args.far.split(",")]
+        for rate in (float(v) for v in args.rates.split(",")):
+            for n in counts:
+                out["far"].append(run_phase(model_dir, far_all[:n], [], rate, args.seconds, extra))
+                print(json.dumps({"progress": {k: out["far"][-1][k] for k in (
+                    "far", "rate_hz_published", "rate_hz", "gap_p99_ms", "all_reached")}}), file=sys.stderr)
+        for rate in {p["rate_hz_published"] for p in out["far"]}:
+            base = next((p for p in out["far"] if p["rate_hz_published"] == rate and p["far"] == 0), None)
+            if base is None:
+                continue
+            out["compare"][f"{rate:g}Hz"] = {str(p["far"]): compare(p, base) for p in out["far"]
+                                             if p["rate_hz_published"] == rate and p["far"] > 0}
+    if "near" in phases:
+        for n_near, n_far in NEAR_PHASES:
+            near = near_detections(path, n_near, plane_origin=DEMO_PLANE_ORIGIN)
+            out["near"].append(run_phase(model_dir, far_all[:n_far], near, 10.0, args.seconds, extra))
+            print(json.dumps({"progress": {k: out["near"][-1][k] for k in (
+                "near", "far", "rate_hz", "compute_p99_ms", "all_reached")}}), file=sys.stderr)
+    out.update({"seconds_per_phase": args.seconds, "wary_run_args": list(extra), "cpus": os.cpu_count(),
+                "wall_s": round(time.monotonic() - t0, 1)})
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
