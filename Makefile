@@ -12,12 +12,17 @@ $(STAMP): pyproject.toml setup.py
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The unit tests on two workers (they are CPU-bound and independent), then the tests that start real
+# processes one at a time (two of them at once would starve each other's 500 Hz loops on 2 cores).
+# Both share one temporary folder, where the example models are learned once (tests/conftest.py).
 test: lint
-	$(PY) -m pytest -q
+	@shared=$$(mktemp -d); trap 'rm -rf "$$shared"' EXIT; \
+	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -n 2 -m "not integration" && \
+	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -m integration
 
 # everything but tests/integration (the tests that start real processes)
 test-fast: lint
-	$(PY) -m pytest -q --ignore=tests/integration -m "not integration"
+	$(PY) -m pytest -q -n 2 -m "not integration"
 
 demo: $(STAMP)
 	$(VENV)/bin/wary demo

@@ -1,6 +1,8 @@
-"""Shared pytest configuration: seeded hypothesis profile, one BLAS thread."""
+"""Shared pytest configuration: seeded hypothesis profile, one BLAS thread, the learned example models."""
 
+import fcntl
 import os
+import shutil
 
 # Before numpy loads: OpenBLAS worker threads spin on the second core after each call; on this
 # 2-core machine under load the skill tests took 80 s with them and 9 s without.
@@ -17,27 +19,53 @@ import pytest  # noqa: E402
 
 from tests.support.paths import EXAMPLES, ROOT, SPATIAL  # noqa: E402, F401
 
+INTEGRATION = Path(__file__).parent / "integration"
 
-@pytest.fixture(scope="session")
-def planar_model_dir(tmp_path_factory) -> Path:
-    """The shipped planar demonstrations learned once per test session (about 30 s)."""
+
+def _learned_once(tmp_path_factory, name: str, demo_dir: Path) -> Path:
+    """``demo_dir`` learned into a model folder once per ``make test``.
+
+    ``make test`` runs the unit tests on two xdist workers and then the integration tests in a second
+    pytest process; all of them share the folder named by ``WARY_TEST_SHARED``, where the first to
+    arrive learns the model under a file lock and the others wait for it. Without the variable (a plain
+    ``pytest``) the model is learned into this session's temporary folder.
+    """
     from wary.controller.formats.demonstrations import load_demo_dir
     from wary.controller.learning.pipeline import learn
     from wary.controller.model.files import write_model
 
-    out = tmp_path_factory.mktemp("planar_model")
-    write_model(out, learn(load_demo_dir(EXAMPLES / "demos")))
+    shared = os.environ.get("WARY_TEST_SHARED")
+    if not shared:
+        out = tmp_path_factory.mktemp(name)
+        write_model(out, learn(load_demo_dir(demo_dir)))
+        return out
+    root = Path(shared)
+    out, done = root / name, root / f"{name}.done"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            shutil.rmtree(out, ignore_errors=True)  # a worker killed half-way
+            write_model(out, learn(load_demo_dir(demo_dir)))
+            done.touch()
     return out
+
+
+@pytest.fixture(scope="session")
+def planar_model_dir(tmp_path_factory) -> Path:
+    """The shipped planar demonstrations learned once per test run (about 30 s)."""
+    return _learned_once(tmp_path_factory, "planar_model", EXAMPLES / "demos")
 
 
 @pytest.fixture(scope="session")
 def spatial_model_dir(tmp_path_factory) -> Path:
     """The shipped 3-D demonstrations (examples/spatial/demos, with their own vase class) learned once per
-    test session (about a minute)."""
-    from wary.controller.formats.demonstrations import load_demo_dir
-    from wary.controller.learning.pipeline import learn
-    from wary.controller.model.files import write_model
+    test run (about a minute)."""
+    return _learned_once(tmp_path_factory, "spatial_model", SPATIAL / "demos")
 
-    out = tmp_path_factory.mktemp("spatial_model")
-    write_model(out, learn(load_demo_dir(SPATIAL / "demos")))
-    return out
+
+def pytest_collection_modifyitems(items):
+    """Every test under tests/integration starts real processes: mark it so (``make test`` runs them
+    after the unit tests, one at a time)."""
+    for item in items:
+        if INTEGRATION in Path(str(item.fspath)).parents:
+            item.add_marker(pytest.mark.integration)
