@@ -101,26 +101,29 @@ class ClassEntry:
         """Distance (m) over which the term repels (0: never, or unknown); see the module doc."""
         return float(self.plugin.reach(self.params))
 
-    def shape(self, position: np.ndarray, size: np.ndarray | None = None) -> Shape:
+    def shape(self, position: np.ndarray, size: np.ndarray | None = None, rotation: np.ndarray | None = None) -> Shape:
         """The geometry of one object of this class centred at ``position`` (d,), m.
 
-        ``size`` (3,) is a detected bounding box (full extents, m): it becomes the object's box when
-        the class has no geometry or a box geometry; other shapes keep the class's own dimensions.
+        ``size`` (3,) is a detected bounding box (full extents in the object's axes, m): it becomes
+        the object's box when the class has no geometry or a box geometry; other shapes keep the
+        class's own dimensions. ``rotation`` (3, 3): the object's axes in the base frame (a
+        detection's ``bbox.center.orientation``, a scene's ``orientation``); the class geometry is
+        placed in them. None: the base frame's axes.
         """
         centre = embed(np.asarray(position, float))
         g = self.spec.geometry
         if size is not None and (g is None or isinstance(g, Box)):
-            return Shape("box", centre, 0.5 * np.asarray(size, float))
+            return Shape("box", centre, 0.5 * np.asarray(size, float), rotation=rotation)
         if g is None:
             return Shape.point(centre)
         if isinstance(g, Sphere):
             return Shape("sphere", centre, [g.radius, 0.0, 0.0])
         if isinstance(g, Box):
-            return Shape("box", centre, 0.5 * np.asarray(g.size, float))
+            return Shape("box", centre, 0.5 * np.asarray(g.size, float), rotation=rotation)
         if isinstance(g, Cylinder | Capsule):
-            return Shape(g.type, centre, [g.radius, 0.5 * g.length, 0.0])
+            return Shape(g.type, centre, [g.radius, 0.5 * g.length, 0.0], rotation=rotation)
         assert isinstance(g, Mesh)
-        return Shape("mesh", centre, vertices=self.definition.vertices, faces=self.definition.faces)
+        return Shape("mesh", centre, vertices=self.definition.vertices, faces=self.definition.faces, rotation=rotation)
 
     def conservativeness(self) -> tuple[float, float]:
         """The default-class rule's measure: (reach + safety margin, or -inf if it never repels; geometry size), m."""

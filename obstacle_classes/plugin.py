@@ -27,8 +27,10 @@ class Term:
     weight: term weight. precision: (d, d), 1/m^2 (Gaussian). margin: m (keep-out).
     plugin: the plugin instance, for ``KIND_QUADRATIC`` terms evaluated in Python.
     params: the validated parameters, passed back to ``plugin.evaluate``.
-    frame: "world" (precision in the arm's axes) or "path" (along/across the nominal path where
-        it passes the obstacle; see :mod:`wary.controller.problem.path_frame`).
+    frame: "world" (precision in the arm's axes), "path" (along/across the nominal path where
+        it passes the obstacle; see :mod:`wary.controller.problem.path_frame`) or "object" (in the
+        object's own axes, its detected or scene orientation;
+        :func:`wary.controller.obstacles.terms.object_frame`).
     """
 
     kind: int
@@ -103,15 +105,17 @@ class GaussianParams(BaseModel):
     the 2-D term is the 3-D term evaluated at ``f = (f_x, f_y, 0)``, whose precision is the leading
     2x2 block of ``R^-1`` (not the inverse of R's leading block; the two agree when z is
     uncorrelated with x and y).
-    frame: "world" (R in the arm's axes) or "path" (axes along the nominal path where it passes
-    the obstacle and across it toward the obstacle; what ``wary learn`` writes).
+    frame: "world" (R in the arm's axes), "path" (axes along the nominal path where it passes
+    the obstacle and across it toward the obstacle; what ``wary learn`` writes) or "object" (the
+    object's own axes, from its orientation: a class elongated along a box's long side stays so
+    however the box is turned; a planar task sees the object's yaw only).
     """
 
     model_config = ConfigDict(extra="forbid")
 
     weight: float
     covariance: list[list[float]]
-    frame: Literal["world", "path"] = "world"
+    frame: Literal["world", "path", "object"] = "world"
 
     @field_validator("covariance")
     @classmethod

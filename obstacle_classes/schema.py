@@ -16,11 +16,12 @@ standoff: 0.0              # optional, m, with feature centre or push: aim this 
 catch: 0.0                 # optional, m, with feature push: half-width of the line behind it
 ```
 
-Geometry is expressed in the object's frame, axis-aligned with the arm base frame and centred on
-the detected position: ``box.size`` is the full extent (x, y, z); ``cylinder`` and ``capsule`` have
-their axis along z (``length`` is the cylinder's full height, the capsule's segment length without
-its caps); a ``mesh`` file (any format trimesh reads; path relative to the YAML file) is scaled by
-``scale`` and re-centred on its bounding-box centre, the point perception reports as the position.
+Geometry is expressed in the object's frame: its own axes (the detection's orientation; the arm
+base frame's without one), centred on the detected position: ``box.size`` is the full extent
+(x, y, z); ``cylinder`` and ``capsule`` have their axis along z (``length`` is the cylinder's
+full height, the capsule's segment length without its caps); a ``mesh`` file (any format trimesh
+reads; path relative to the YAML file) is scaled by ``scale`` and re-centred on its bounding-box
+centre, the point perception reports as the position.
 
 ``feature`` chooses the obstacle feature the reward sees: ``surface`` is the vector from the
 nearest point of the geometry to the tool (so a clearance learned around a small object becomes a

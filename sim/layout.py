@@ -10,9 +10,9 @@ already in ``PSM1_base``; their walls (2-D polylines) are placed with ``plane_or
 way.
 
 The table top lies ``TABLE_BELOW_PLANE`` below the plane; walls stand on the table, thin boxes
-along each polyline segment. Obstacles are bodies centred at their position; their shape comes
-from a geometry hook (``geometry_for``), by default a sphere (see
-:func:`default_obstacle_geometry`).
+along each polyline segment. Obstacles are bodies centred at their position, turned by their
+orientation (a scene's ``orientation`` or ``yaw``); their shape comes from a geometry hook
+(``geometry_for``), by default a sphere (see :func:`default_obstacle_geometry`).
 
 A scene with a section that has a simulator rig (:mod:`wary.sim.rigs`) is laid out by the rig's
 layout hook instead: it may add static ``fixtures``, loose obstacles (``mass`` > 0) and its own
@@ -24,7 +24,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -159,7 +159,9 @@ class PlacedObstacle:
     """An obstacle in ``PSM1_base``: ``position`` (3,) m, bounding-box ``size`` (3,) m, shape.
 
     ``mass`` > 0 (kg) makes it a loose body that rests on the table and can be pushed, with lateral
-    ``friction``; 0 is a static obstacle.
+    ``friction``; 0 is a static obstacle. ``orientation`` (4,) is the body's orientation in
+    ``PSM1_base``, a unit quaternion ``[x, y, z, w]`` (the scene's ``orientation`` or ``yaw``); the
+    geometry and ``size`` are in the body's own axes.
     """
 
     class_name: str
@@ -168,6 +170,7 @@ class PlacedObstacle:
     geometry: Geometry
     mass: float = 0.0
     friction: float | None = None
+    orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
 
 
 @dataclass(frozen=True)
@@ -233,7 +236,7 @@ def place_obstacles(
     for ob in obstacles:
         pos = to_base(np.array(ob.position), plane_origin)[0]
         geom = geometry_for(ob)
-        out.append(PlacedObstacle(ob.class_name, pos, geom.size, geom))
+        out.append(PlacedObstacle(ob.class_name, pos, geom.size, geom, orientation=ob.quaternion))
     return tuple(out)
 
 

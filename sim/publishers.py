@@ -73,9 +73,11 @@ class Publishers:
         self._pubs[keys.OPERATING_STATE].put(self.state_payload(s))
 
     def obstacles(self, layout: SceneLayout, positions: np.ndarray, ids: list[str]) -> None:
-        """``scene/obstacles``: every obstacle of ``layout`` at ``positions`` (n, 3) m, with its detection id."""
+        """``scene/obstacles``: every obstacle of ``layout`` at ``positions`` (n, 3) m, with its detection id,
+        its size and its orientation (``bbox.center.orientation``, as the scene gives it)."""
         dets = tuple(
-            codec.Detection(ob.class_name, positions[i], ob.size, id=ids[i]) for i, ob in enumerate(layout.obstacles)
+            codec.Detection(ob.class_name, positions[i], ob.size, orientation=ob.orientation, id=ids[i])
+            for i, ob in enumerate(layout.obstacles)
         )
         self._pubs[keys.SCENE_OBSTACLES].put(
             codec.encode_detections(codec.DetectionArray(dets, time.time(), self.frame_id))

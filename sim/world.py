@@ -179,7 +179,8 @@ class World:
         rgba = [0.85, 0.3, 0.2, 1.0] if ob.mass <= 0 else [0.2, 0.55, 0.9, 1.0]
         col, vis = self._shape(ob.geometry, rgba)
         b = self._p.createMultiBody(
-            float(ob.mass), col, vis, np.asarray(ob.position).tolist(), physicsClientId=self.cid
+            float(ob.mass), col, vis, np.asarray(ob.position).tolist(), np.asarray(ob.orientation, float).tolist(),
+            physicsClientId=self.cid
         )
         if ob.friction is not None:
             self._p.changeDynamics(b, -1, lateralFriction=ob.friction, physicsClientId=self.cid)

@@ -20,6 +20,15 @@ score = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from((0.5, 0
 text = st.text(max_size=10)
 
 
+def _unit(q: list[float]) -> list[float]:
+    n = float(np.linalg.norm(q))
+    return [0.0, 0.0, 0.0, 1.0] if n < 1e-6 else [c / n for c in q]
+
+
+# orientations: unit quaternions (the readers refuse others: tests/test_oriented_detections.py)
+unit_quaternion = st.lists(finite, min_size=4, max_size=4).map(_unit)
+
+
 def ros_message(dets, stamp: float, frame_id: str, little_endian: bool = True) -> bytes:
     """A Detection3DArray through rosbags, with any number of hypotheses per detection.
 
@@ -44,7 +53,7 @@ def ros_message(dets, stamp: float, frame_id: str, little_endian: bool = True) -
 @st.composite
 def messages(draw) -> bytes:
     dets = [(draw(st.lists(st.tuples(text, score), max_size=3)), draw(st.lists(finite, min_size=3, max_size=3)),
-             draw(st.lists(finite, min_size=4, max_size=4)), draw(st.lists(finite, min_size=3, max_size=3)), draw(text))
+             draw(unit_quaternion), draw(st.lists(finite, min_size=3, max_size=3)), draw(text))
             for _ in range(draw(st.integers(0, 4)))]
     return ros_message(dets, draw(st.floats(0, 2e9)), draw(text), draw(st.booleans()))
 

@@ -112,3 +112,28 @@ def test_keyboard_teleop_mapping():
     np.testing.assert_array_equal(direction, [-1.0, 0.0, 1.0])
     # a released key (no KEY_IS_DOWN) does not move the tool
     assert read_keys({codes.right: 4}, codes)[1] is None
+
+
+def test_oriented_obstacles_are_placed_and_turned_by_the_scene():
+    scene = Scene.model_validate({
+        "start": [0.0, 0.0, -0.12], "goal": [0.05, 0.0, -0.12],
+        "obstacles": [{"class": "plank", "position": [0.03, 0.02, -0.12], "yaw": 90.0},
+                      {"class": "can", "position": [0.0, 0.03, -0.12],
+                       "orientation": [0.0, 0.70710678, 0.0, 0.70710678]},
+                      {"class": "ball", "position": [0.02, -0.03, -0.12]}],
+    })
+    lay = layout_scene(scene, geometry_for=lambda ob: Box((0.01, 0.06, 0.02)))
+    np.testing.assert_allclose(lay.obstacles[0].orientation, [0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
+    np.testing.assert_allclose(lay.obstacles[1].orientation, scene.obstacles[1].quaternion)
+    np.testing.assert_allclose(lay.obstacles[2].orientation, [0.0, 0.0, 0.0, 1.0])
+    with World(lay) as world:
+        import pybullet as p
+
+        for body, ob in zip(world.obstacle_bodies, lay.obstacles, strict=True):
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=world.cid)
+            np.testing.assert_allclose(pos, ob.position, atol=1e-9)
+            # q and -q are the same rotation
+            assert abs(float(np.dot(orn, ob.orientation))) == pytest.approx(1.0, abs=1e-9)
+        # the turned plank's long side runs along x: its AABB is 6 cm along x, 1 cm along y
+        lo, hi = p.getAABB(world.obstacle_bodies[0], physicsClientId=world.cid)
+        np.testing.assert_allclose(np.subtract(hi, lo)[:2], [0.06, 0.01], atol=2e-3)

@@ -15,6 +15,9 @@ from wary.controller.base.errors import InputError
 from wary.controller.base.validation import load_model
 from wary.controller.formats.sections import SCENE_KEYS, SECTIONS
 
+#: how far from 1 a scene's quaternion's norm may be (rounded YAML values); it is then normalised
+UNIT_TOLERANCE = 1e-3
+
 
 class ObstacleSpec(BaseModel):
     """One obstacle in a scene or a demonstration.
@@ -22,6 +25,12 @@ class ObstacleSpec(BaseModel):
     ``class`` is any name; ``position`` is in metres, same dimension as the trajectory.
     ``size`` (optional, metres) is the detected bounding-box extent, used by classes whose
     geometry scales with the detection.
+
+    The object's orientation in the arm base frame (``PSM1_base``; for a planar scene, the plane's
+    axes, which are the base frame's) is either ``orientation``, a quaternion ``[x, y, z, w]``
+    (finite, of norm 1 within :data:`UNIT_TOLERANCE`; it is normalised), or ``yaw``, degrees about
+    z; at most one of them. Neither: the object's axes are the base frame's. The class geometry
+    (a box's extents, a cylinder's axis) is placed in the object's own axes.
     """
 
     model_config = ConfigDict(extra="forbid", populate_by_name=True, frozen=True)
@@ -29,6 +38,49 @@ class ObstacleSpec(BaseModel):
     class_name: str = Field(alias="class", min_length=1)
     position: tuple[float, ...]
     size: tuple[float, ...] | None = None
+    orientation: tuple[float, float, float, float] | None = None
+    yaw: float | None = None
+
+    @field_validator("orientation")
+    @classmethod
+    def _unit_quaternion(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
+        if v is None:
+            return v
+        q = np.asarray(v, float)
+        if not np.all(np.isfinite(q)):
+            raise ValueError("expected a finite quaternion [x, y, z, w]")
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > UNIT_TOLERANCE:
+            raise ValueError(f"expected a unit quaternion [x, y, z, w], got norm {norm:.6g}")
+        return tuple(float(c) for c in q / norm)
+
+    @field_validator("yaw")
+    @classmethod
+    def _finite_yaw(cls, v: float | None) -> float | None:
+        if v is not None and not np.isfinite(v):
+            raise ValueError("expected a finite angle in degrees")
+        return v
+
+    @model_validator(mode="after")
+    def _one_orientation(self) -> ObstacleSpec:
+        if self.orientation is not None and self.yaw is not None:
+            raise ValueError("give either orientation (a quaternion) or yaw (degrees), not both")
+        return self
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """(4,) the object's orientation as a unit quaternion ``[x, y, z, w]`` (identity when none is given)."""
+        if self.orientation is not None:
+            return np.array(self.orientation, float)
+        if self.yaw is not None:
+            half = np.radians(self.yaw) / 2.0
+            return np.array([0.0, 0.0, np.sin(half), np.cos(half)])
+        return np.array([0.0, 0.0, 0.0, 1.0])
+
+    @property
+    def oriented(self) -> bool:
+        """True when the scene gives an orientation (even the identity)."""
+        return self.orientation is not None or self.yaw is not None
 
     @field_validator("position")
     @classmethod
@@ -54,6 +106,10 @@ class ObstacleSpec(BaseModel):
         out: dict = {"class": self.class_name, "position": [float(p) for p in self.position]}
         if self.size is not None:
             out["size"] = [float(s) for s in self.size]
+        if self.orientation is not None:
+            out["orientation"] = [float(c) for c in self.orientation]
+        if self.yaw is not None:
+            out["yaw"] = float(self.yaw)
         return out
 
 

@@ -1,11 +1,11 @@
 """Shape-aware obstacle features: the nearest point of each obstacle's geometry to each tool position.
 
-Primitives are answered in closed form (:func:`.shapes.nearest_on_primitive`, exact and
-vectorised); meshes by FCL distance queries with nearest points, at most ``budget`` queries per
-obstacle per call. Horizon steps beyond a term's reach (where its value is negligible) are given the
-nearest point of the bounding box instead of a query; when more steps need an exact answer than the
-budget allows, the budget is spread evenly over them and the rest take the tangent plane of the
-nearest queried step (exact on flat faces, first-order on curved ones).
+Primitives are answered in closed form (:func:`.shapes.nearest_on_shape`, exact and
+vectorised, in the object's own axes); meshes by FCL distance queries with nearest points, at most
+``budget`` queries per obstacle per call. Horizon steps beyond a term's reach (where its value is
+negligible) are given the nearest point of the bounding box instead of a query; when more steps
+need an exact answer than the budget allows, the budget is spread evenly over them and the rest
+take the tangent plane of the nearest queried step (exact on flat faces, first-order on curved ones).
 
 The feature of a tool point x is ``f = x - anchor``. Outside the geometry the anchor is the nearest
 surface point s (``f`` points away from the surface, ``|f|`` is the distance). Inside, the anchor is
@@ -18,7 +18,7 @@ from __future__ import annotations
 import fcl
 import numpy as np
 from wary.controller.geometry.collision import fcl_geometry
-from wary.controller.geometry.shapes import Shape, box_point_distance, nearest_on_primitive
+from wary.controller.geometry.shapes import Shape, box_point_distance, nearest_on_shape
 
 
 class NearestPoints:
@@ -47,10 +47,9 @@ class NearestPoints:
         (a closed, consistently wound mesh is assumed).
         """
         shape = self.shapes[o]
-        q = np.asarray(points, float) - shape.centre
         if shape.kind != "mesh":
-            s, phi = nearest_on_primitive(shape.kind, shape.dims, q)
-            return s + shape.centre, phi
+            return nearest_on_shape(shape, points)
+        q = shape.to_local(points)  # the mesh's FCL object sits at the identity in its own frame
         obj, normals = self._mesh[o]
         nearest = np.empty_like(q)
         signed = np.empty(q.shape[0])
@@ -63,7 +62,7 @@ class NearestPoints:
             inside = result.b1 >= 0 and float((q[i] - s) @ normals[result.b1]) < 0.0
             signed[i] = -d if inside else d
         self.fcl_calls += q.shape[0]
-        return nearest + shape.centre, signed
+        return shape.to_base(nearest), signed
 
     def horizon(
         self, o: int, points: np.ndarray, reach: float, budget: int
@@ -85,9 +84,9 @@ class NearestPoints:
         if shape.kind != "mesh":
             s, phi = self.exact(o, P)
             return s, phi, 0
-        half = shape.half_extents
-        q = P - shape.centre
-        nearest = np.clip(q, -half, half) + shape.centre
+        half = shape.local_half_extents  # the bounding box in the object's own axes
+        q = shape.to_local(P)
+        nearest = shape.to_base(np.clip(q, -half, half))
         signed = box_point_distance(half, q)
         active = np.flatnonzero(signed <= reach)
         if active.size == 0:

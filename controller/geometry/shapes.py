@@ -1,9 +1,11 @@
 """Obstacle shapes and their exact nearest points, in numpy.
 
-A :class:`Shape` is an obstacle's geometry placed in the arm base frame: axis-aligned, centred on
-the obstacle's position. Primitives (sphere, box, cylinder, capsule; cylinder and capsule axes
-along z, as in FCL) have closed-form nearest points here; meshes are answered by FCL in
-:mod:`.features`. A point obstacle is a sphere of radius zero.
+A :class:`Shape` is an obstacle's geometry placed in the arm base frame: centred on the
+obstacle's position, in the object's own axes (``rotation``, the columns being the object's axes
+in the base frame; None: the base frame's). Primitives (sphere, box, cylinder, capsule; cylinder
+and capsule axes along the object's z, as in FCL) have closed-form nearest points here, computed in
+the object's frame (:func:`nearest_on_shape`); meshes are answered by FCL in :mod:`.features`. A
+point obstacle is a sphere of radius zero.
 
 Planar (2-D) tasks live in the plane z = 0 through each obstacle's centre: positions (x, y) embed
 as (x, y, 0) relative to the obstacle, and features are the in-plane part of the 3-D vector.
@@ -14,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 PRIMITIVES = ("sphere", "box", "cylinder", "capsule")
 
@@ -28,7 +31,9 @@ class Shape:
     centre: (3,) position of the object's centre, m.
     dims: (3,) sphere (radius, 0, 0); box half extents (x, y, z); cylinder and capsule
         (radius, half length along z, 0); unused for a mesh. m.
-    vertices: (V, 3) mesh vertices relative to ``centre``, m. faces: (F, 3) int64 triangles.
+    vertices: (V, 3) mesh vertices relative to ``centre`` in the object's axes, m. faces: (F, 3) int64 triangles.
+    rotation: (3, 3) the object's axes in the base frame (columns), a rotation matrix; None (or the
+        identity) for the base frame's axes. A sphere ignores it.
     """
 
     kind: str
@@ -36,6 +41,7 @@ class Shape:
     dims: np.ndarray = field(default_factory=lambda: np.zeros(3))
     vertices: np.ndarray | None = None
     faces: np.ndarray | None = None
+    rotation: np.ndarray | None = None
 
     def __post_init__(self):
         if self.kind not in (*PRIMITIVES, "mesh"):
@@ -44,6 +50,29 @@ class Shape:
         object.__setattr__(self, "dims", np.asarray(self.dims, float).reshape(3))
         if self.kind == "mesh" and (self.vertices is None or self.faces is None):
             raise ValueError("shape: a mesh needs vertices and faces")
+        if self.rotation is not None:
+            R = np.asarray(self.rotation, float).reshape(3, 3)
+            if not (np.all(np.isfinite(R)) and np.allclose(R.T @ R, np.eye(3), atol=1e-9)
+                    and np.linalg.det(R) > 0):
+                raise ValueError("shape: rotation must be a proper rotation matrix")
+            # the identity (or a sphere) is the axis-aligned shape: keep one representation for it
+            identity = np.allclose(R, np.eye(3), atol=1e-15) or self.kind == "sphere"
+            object.__setattr__(self, "rotation", None if identity else R)
+
+    @property
+    def oriented(self) -> bool:
+        """True when the object's axes are not the base frame's."""
+        return self.rotation is not None
+
+    def to_local(self, points: np.ndarray) -> np.ndarray:
+        """Base-frame points (..., 3) m as offsets from ``centre`` in the object's axes, m."""
+        q = np.asarray(points, float) - self.centre
+        return q if self.rotation is None else q @ self.rotation
+
+    def to_base(self, local: np.ndarray) -> np.ndarray:
+        """Offsets (..., 3) in the object's axes back to base-frame points, m (the inverse of :meth:`to_local`)."""
+        q = np.asarray(local, float)
+        return (q if self.rotation is None else q @ self.rotation.T) + self.centre
 
     @classmethod
     def point(cls, centre) -> Shape:
@@ -51,7 +80,17 @@ class Shape:
 
     @property
     def half_extents(self) -> np.ndarray:
-        """(3,) half extents of the axis-aligned bounding box about ``centre``, m."""
+        """(3,) half extents of the base frame's axis-aligned bounding box about ``centre``, m.
+
+        For an oriented shape, the box of its own box turned into the base frame (``|R| e``); it
+        holds the shape (exact for a box's corners, loose for a turned cylinder).
+        """
+        local = self.local_half_extents
+        return local if self.rotation is None else np.abs(self.rotation) @ local
+
+    @property
+    def local_half_extents(self) -> np.ndarray:
+        """(3,) half extents of the bounding box in the object's own axes, m."""
         r, h = self.dims[0], self.dims[1]
         if self.kind == "sphere":
             return np.full(3, r)
@@ -64,6 +103,12 @@ class Shape:
         return np.abs(self.vertices).max(axis=0)
 
     @property
+    def bound_kind(self) -> str:
+        """The kind whose closed-form bounds (:mod:`.clearance`, in base-frame axes) hold for this shape:
+        its own, or ``"mesh"`` (bounding sphere and box) when oriented."""
+        return "mesh" if self.rotation is not None else self.kind
+
+    @property
     def bounding_radius(self) -> float:
         """Radius of a sphere about ``centre`` that holds the whole shape, m."""
         if self.kind == "sphere":
@@ -72,7 +117,7 @@ class Shape:
             return float(self.dims[1] + self.dims[0])
         if self.kind == "mesh":
             return float(np.sqrt((self.vertices**2).sum(axis=1)).max())
-        return float(np.linalg.norm(self.half_extents))
+        return float(np.linalg.norm(self.local_half_extents))
 
     @property
     def face_normals(self) -> np.ndarray:
@@ -80,6 +125,30 @@ class Shape:
         v = self.vertices[self.faces]
         n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
         return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+
+def rotation_of(quaternion: np.ndarray, tolerance: float = 1e-3) -> np.ndarray | None:
+    """The rotation matrix (3, 3) of a unit quaternion ``[x, y, z, w]`` (4,); None for the identity.
+
+    Raises ValueError for a non-finite quaternion or one whose norm is off 1 by more than ``tolerance``.
+    """
+    q = np.asarray(quaternion, float).reshape(4)
+    if not np.all(np.isfinite(q)):
+        raise ValueError("orientation: the quaternion is not finite")
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > tolerance:
+        raise ValueError(f"orientation: not a unit quaternion (norm {norm:.6g})")
+    R = Rotation.from_quat(q / norm).as_matrix()
+    return None if np.allclose(R, np.eye(3), atol=1e-12) else R
+
+
+def nearest_on_shape(shape: Shape, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest surface points (m, 3) of a primitive ``shape`` to base-frame ``points`` (m, 3); signed distances (m,).
+
+    Computed in the object's frame (:func:`nearest_on_primitive`) and turned back into the base frame, m.
+    """
+    s, phi = nearest_on_primitive(shape.kind, shape.dims, shape.to_local(points))
+    return shape.to_base(s), phi
 
 
 def embed(points: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ import numpy as np
 from wary.controller.base.errors import InputError
 from wary.controller.formats.demonstrations import Demonstration
 from wary.controller.geometry.collision import SHAFT, CollisionWorld, ToolModel
-from wary.controller.geometry.shapes import Shape, embed
+from wary.controller.geometry.shapes import Shape, embed, rotation_of
 from wary.obstacle_classes.catalogue import ClassCatalogue
 
 
@@ -148,7 +148,8 @@ def demonstrated_clearances(demos: Sequence[Demonstration], catalogue: ClassCata
             entry = catalogue.entries.get(ob.class_name)
             size = np.asarray(ob.size, float) if ob.size is not None and np.any(np.asarray(ob.size) > 0) else None
             position = np.asarray(ob.position, float)
-            shape = entry.shape(position, size) if entry is not None else Shape.point(embed(position))
+            rotation = rotation_of(ob.quaternion) if ob.oriented else None
+            shape = entry.shape(position, size, rotation) if entry is not None else Shape.point(embed(position))
             margin = float(entry.spec.safety_margin) if entry is not None else 0.0
             checked = bool(entry.spec.collision_check) if entry is not None else True
             world = CollisionWorld([shape], np.array([margin]), tool, demo.dim)

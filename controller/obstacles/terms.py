@@ -31,7 +31,7 @@ from wary.controller.base.checks import check_array, check_dim
 from wary.controller.base.errors import WaryError
 from wary.controller.geometry.collision import CollisionWorld, HorizonCheck, ToolModel
 from wary.controller.geometry.features import NearestPoints, anchors_from_nearest, radial_anchors
-from wary.controller.geometry.shapes import embed
+from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.path_frame import path_frames, to_world
 from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC
@@ -56,12 +56,30 @@ class SceneObstacle:
     ----------
     label: its class name (as perception reports it).
     position: (d,) centre, m, in the arm base frame.
-    size: (3,) detected bounding-box extents, m, or None.
+    size: (3,) detected bounding-box extents (in the object's axes), m, or None.
+    orientation: (4,) the object's orientation in the arm base frame, a unit quaternion
+        ``[x, y, z, w]``, or None (the base frame's axes).
     """
 
     label: str
     position: np.ndarray
     size: np.ndarray | None = None
+    orientation: np.ndarray | None = None
+
+
+def object_frame(rotation: np.ndarray | None, dim: int) -> np.ndarray:
+    """The object's axes (d, d) as the columns of a frame in task coordinates.
+
+    ``rotation`` (3, 3) the object's axes in the base frame (None: the base frame's). A planar
+    task (``dim`` 2) takes the rotation about z that brings x onto the object's x axis projected on
+    the plane (its y axis' when x is vertical): a planar task sees only the object's yaw.
+    """
+    R = np.eye(3) if rotation is None else np.asarray(rotation, float)
+    if dim == 3:
+        return R.copy()
+    axis = R[:2, 0] if np.linalg.norm(R[:2, 0]) > 1e-6 else R[:2, 1]
+    c, s = axis / np.linalg.norm(axis)
+    return np.array([[c, -s], [s, c]])
 
 
 def influence_radius(kind: int, weight: float, precision: np.ndarray, margin: float) -> float:
@@ -113,6 +131,7 @@ class HorizonObstacles:
         self.obstacles = list(obstacles)
         self.entries = [catalogue.resolve(o.label) for o in self.obstacles]
         self.shapes = []
+        self.rotations: list[np.ndarray | None] = []  # each object's axes (3, 3), None: the base frame's
         for ob, entry in zip(self.obstacles, self.entries, strict=True):
             pos = check_array(f"obstacle {ob.label!r} position", ob.position, (dim,))
             size = None
@@ -120,7 +139,9 @@ class HorizonObstacles:
                 size = check_array(f"obstacle {ob.label!r} size", ob.size, (3,))
                 if np.any(size <= 0):
                     size = None  # an empty bounding box carries no shape information
-            self.shapes.append(entry.shape(pos, size))
+            rotation = None if ob.orientation is None else rotation_of(ob.orientation)
+            self.rotations.append(rotation)
+            self.shapes.append(entry.shape(pos, size, rotation))
         self.terms = [e.term(dim) for e in self.entries]
         self.frames = np.broadcast_to(np.eye(dim), (len(self.terms), dim, dim)).copy()
         self.feature = [e.spec.feature for e in self.entries]
@@ -136,6 +157,10 @@ class HorizonObstacles:
         self.weight = np.array([t.weight for t in self.terms], float)
         self.local_precision = np.array([t.precision for t in self.terms], float).reshape(n, dim, dim)
         self.precision = self.local_precision.copy()
+        for o, term in enumerate(self.terms):
+            if term.frame == "object":  # the covariance is in the object's own axes
+                self.frames[o] = object_frame(self.rotations[o], dim)
+                self.precision[o] = to_world(self.local_precision[o], self.frames[o])
         self.margin = np.array([t.margin for t in self.terms], float)
         self.reach = np.array(
             [influence_radius(t.kind, t.weight, t.precision, t.margin) for t in self.terms], float

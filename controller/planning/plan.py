@@ -99,9 +99,10 @@ class Plan:
 
 
 def scene_obstacles(scene: Scene) -> list[SceneObstacle]:
-    """The scene's obstacles as the controller sees them (label, position, optional size)."""
+    """The scene's obstacles as the controller sees them (label, position, optional size and orientation)."""
     return [SceneObstacle(o.class_name, np.array(o.position, float),
-                          None if o.size is None else np.array(o.size, float)) for o in scene.obstacles]
+                          None if o.size is None else np.array(o.size, float),
+                          o.quaternion if o.oriented else None) for o in scene.obstacles]
 
 
 def _mm(p: np.ndarray) -> str:

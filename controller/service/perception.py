@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from wary.controller.geometry.collision import CollisionWorld, HorizonCheck, ToolModel
-from wary.controller.geometry.shapes import embed
+from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.obstacles.claims import GoalClaim, goal_claims
 from wary.controller.obstacles.culling import horizon_reach, nearest_by_clearance, within_reach
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle, influence_radius
@@ -73,6 +73,7 @@ class TrackedObstacle:
     cls: str
     position: np.ndarray
     size: np.ndarray | None
+    orientation: np.ndarray | None = None  # (4,) [x, y, z, w] in the base frame, as detected
 
 
 @dataclass(frozen=True)
@@ -138,6 +139,8 @@ class ObstacleScene:
     goal: np.ndarray | None = None
     claims: tuple[GoalClaim, ...] = ()
     build_ms: float = 0.0
+    row_orientations: np.ndarray | None = None  # (n, 4) every detection's quaternion [x, y, z, w]
+    orientations: tuple[np.ndarray, ...] = ()  # the tracked obstacles' quaternions
 
     @property
     def count(self) -> int:
@@ -225,7 +228,8 @@ class SceneBuilder:
         tracked = tracked[order]
         in_solver = np.isin(tracked, solver_idx)
         rows = np.flatnonzero(in_solver)
-        obstacles = [SceneObstacle(table.labels[i], pos[i], sizes[i] if np.any(sizes[i] > 0) else None)
+        quats = np.asarray(table.orientation, float).reshape(n, 4)
+        obstacles = [SceneObstacle(table.labels[i], pos[i], sizes[i] if np.any(sizes[i] > 0) else None, quats[i])
                      for i in tracked]
         solver = HorizonObstacles([obstacles[r] for r in rows], self.catalogue, d, self.horizon, tool=self.tool)
         if hint.nominal is not None:
@@ -233,7 +237,8 @@ class SceneBuilder:
         if rows.shape[0] == len(obstacles):
             world = solver.world
         else:
-            shapes = [infos[i].entry.shape(pos[i], sizes[i] if np.all(sizes[i] > 0) else None) for i in tracked]
+            shapes = [infos[i].entry.shape(pos[i], sizes[i] if np.all(sizes[i] > 0) else None,
+                                           rotation_of(quats[i])) for i in tracked]
             world = CollisionWorld(shapes, np.array([infos[i].entry.spec.safety_margin for i in tracked], float),
                                    self.tool, d, checked=checked_class[tracked])
         scene = ObstacleScene(
@@ -243,6 +248,7 @@ class SceneBuilder:
             None if tool is None else tool.copy(), pos, tuple(table.labels), sizes, keepout + influence,
             {"received": int(table.total), "read": n, "culled": int(n - tracked.shape[0]),
              "in_solver": int(rows.shape[0]), "in_check": int(np.count_nonzero(check))})
+        scene = _with(scene, row_orientations=quats, orientations=tuple(quats[i] for i in tracked))
         if hint.goal is not None:
             near = near_terms(scene, self.catalogue, hint.goal, hint.nominal, self.horizon, self.tool)
             claims = tuple(goal_claims(near, np.asarray(hint.goal, float), self.Q))
@@ -274,8 +280,10 @@ def near_terms(scene: ObstacleScene, catalogue, goal: np.ndarray, nominal: np.nd
     shaft = tool.shaft and d == 3
     near = np.flatnonzero(within_reach(scene.row_positions, scene.row_reach, g, 0.0, shaft)) \
         if scene.row_positions.shape[0] else np.zeros(0, np.int64)
+    quats = scene.row_orientations
     obs = [SceneObstacle(scene.row_labels[i], scene.row_positions[i],
-                         scene.row_sizes[i] if np.any(scene.row_sizes[i] > 0) else None) for i in near]
+                         scene.row_sizes[i] if np.any(scene.row_sizes[i] > 0) else None,
+                         None if quats is None else quats[i]) for i in near]
     terms = HorizonObstacles(obs, catalogue, d, horizon, tool=tool)
     if nominal is not None and obs:
         terms.orient(nominal)
@@ -303,7 +311,8 @@ def detections_to_obstacles(detections: Sequence[Detection], frame: TaskFrame) -
     out = []
     for d in detections:
         size = np.array(d.size, float)
-        out.append(SceneObstacle(d.class_id, frame.to_task(d.position), size if np.any(size > 0) else None))
+        out.append(SceneObstacle(d.class_id, frame.to_task(d.position), size if np.any(size > 0) else None,
+                                 np.array(d.orientation, float)))
     return out
 
 
@@ -449,8 +458,9 @@ class ObstacleTracker:
 
     def obstacles(self) -> list[TrackedObstacle]:
         s = self.scene
-        return [TrackedObstacle(k, lab, c, np.array(p), z)
-                for k, lab, c, p, z in zip(s.keys, s.labels, s.classes, s.positions, s.sizes, strict=True)]
+        quats = s.orientations or (None,) * len(s.keys)
+        return [TrackedObstacle(k, lab, c, np.array(p), z, q)
+                for k, lab, c, p, z, q in zip(s.keys, s.labels, s.classes, s.positions, s.sizes, quats, strict=True)]
 
     def positions(self) -> np.ndarray:
         """(n, d) tracked obstacle positions, m."""

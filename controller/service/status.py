@@ -96,6 +96,7 @@ def obstacles_status(tracker: ObstacleTracker, frame: TaskFrame, m: np.ndarray |
         out.append({
             "id": o.key, "label": o.label, "class": o.cls,
             "position": _floats(frame.to_base(o.position)),
+            "orientation": _floats(o.orientation),
             "distance_m": None if m is None else float(np.linalg.norm(m - o.position)),
             "min_distance_m": None if motion is None or o.key not in motion.min_distance
             else motion.min_distance[o.key],

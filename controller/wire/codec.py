@@ -438,11 +438,17 @@ def encode_detections(msg: DetectionArray) -> bytes:
     return _serialize(ros, DETECTION3D_ARRAY)
 
 
+#: how far from 1 a detection's quaternion's norm may be (float32 rounding passes, a zero quaternion does not)
+QUATERNION_TOLERANCE = 1e-3
+
+
 def decode_detections(data: bytes) -> DetectionArray:
     """Parse a ``vision_msgs/msg/Detection3DArray``.
 
     The class of a detection is its best-scoring hypothesis's ``class_id`` (``""`` if it has
-    none); position, orientation and size come from ``bbox``. Non-finite boxes are an error.
+    none); position, orientation and size come from ``bbox``. Non-finite boxes are an error, and so
+    is an orientation whose norm is off 1 by more than :data:`QUATERNION_TOLERANCE` (an all-zero
+    quaternion included: the box's axes would be unknown).
     """
     ros = _deserialize(data, DETECTION3D_ARRAY)
     out = []
@@ -464,6 +470,10 @@ def decode_detections(data: bytes) -> DetectionArray:
             f"detections[{i}].bbox.center.orientation",
             DETECTION3D_ARRAY,
         )
+        norm = float(np.linalg.norm(quat))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            raise DecodeError(f"detections[{i}].bbox.center.orientation is not a unit quaternion (norm {norm:.6g})",
+                              typename=DETECTION3D_ARRAY)
         size = _finite(
             [box.size.x, box.size.y, box.size.z], f"detections[{i}].bbox.size", DETECTION3D_ARRAY
         )

@@ -13,8 +13,9 @@ two on random and mutated messages): little- and big-endian CDR after the 4-byte
 header, alignment relative to its end, strings with a length counting their NUL terminator and
 valid UTF-8; a detection's class is its best-scoring hypothesis's ``class_id`` (the first of the
 highest, a non-finite score counting as -1; ``""`` without hypotheses); the box centre, orientation
-and size must be finite; ``header.stamp.nanosec`` below 1e9; at most 3 bytes of padding may follow
-a message read to its end (rosbags' rule). A sequence that cannot fit in the bytes left is refused
+and size must be finite, the orientation a unit quaternion (``codec.QUATERNION_TOLERANCE``);
+``header.stamp.nanosec`` below 1e9; at most 3 bytes of padding may follow a message read to its end
+(rosbags' rule). A sequence that cannot fit in the bytes left is refused
 at once. Malformed bytes raise
 :class:`~wary.controller.wire.errors.DecodeError` and nothing else.
 """
@@ -26,21 +27,22 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from wary.controller.wire.codec import DETECTION3D_ARRAY, Detection, stamp_to_seconds
+from wary.controller.wire.codec import DETECTION3D_ARRAY, QUATERNION_TOLERANCE, Detection, stamp_to_seconds
 from wary.controller.wire.errors import DecodeError
 
 #: the fewest bytes one Detection3D can take: header (stamp 8, empty frame_id 5), results count 4,
 #: bbox 80, empty id 5; a declared count that cannot fit in the bytes left is refused
 MIN_DETECTION_BYTES = 102
 
-OK, SHORT, BAD_STRING, TOO_MANY, BAD_POSITION, BAD_ORIENTATION, BAD_SIZE, TRAILING = range(8)
+OK, SHORT, BAD_STRING, TOO_MANY, BAD_POSITION, BAD_ORIENTATION, BAD_SIZE, TRAILING, NOT_UNIT = range(9)
 _ERRORS = {SHORT: "the message ends inside detections[{i}] (offset {p})",
            BAD_STRING: "invalid string length or missing terminator in detections[{i}] (offset {p})",
            TOO_MANY: "a sequence of {n} elements cannot fit in the bytes left (offset {p})",
            BAD_POSITION: "detections[{i}].bbox.center.position holds NaN or infinity",
            BAD_ORIENTATION: "detections[{i}].bbox.center.orientation holds NaN or infinity",
            BAD_SIZE: "detections[{i}].bbox.size holds NaN or infinity",
-           TRAILING: "more than 3 bytes after the end of the message (offset {p})"}
+           TRAILING: "more than 3 bytes after the end of the message (offset {p})",
+           NOT_UNIT: "detections[{i}].bbox.center.orientation is not a unit quaternion"}
 
 
 @njit(cache=True, nogil=True)
@@ -155,12 +157,16 @@ def _scan(buf, little, max_n, position, orientation, size, score, strings, heade
         for k in range(3):
             if not np.isfinite(position[i, k]):
                 return BAD_POSITION, p, i
+        norm2 = 0.0
         for k in range(4):
             if not np.isfinite(orientation[i, k]):
                 return BAD_ORIENTATION, p, i
+            norm2 += orientation[i, k] * orientation[i, k]
         for k in range(3):
             if not np.isfinite(size[i, k]):
                 return BAD_SIZE, p, i
+        if abs(np.sqrt(norm2) - 1.0) > QUATERNION_TOLERANCE:
+            return NOT_UNIT, p, i
         header[5] = i + 1
     if count == total and n - p > 3:  # padding to a multiple of 4 only, as rosbags reads it
         return TRAILING, p, -1
