@@ -85,6 +85,10 @@ class LBFGSSolver:
     Parameters
     ----------
     horizon: H, steps. dt: s. max_iter: L-BFGS iteration cap. penalty: weight on squared violations.
+    tol: scipy's ``ftol`` (relative decrease of the cost below which it stops). gtol: scipy's
+    ``gtol`` (largest projected gradient component below which it stops). The defaults are tight
+    (a reference near the optimum); ``bench/mpc.py`` also runs it at its loosest setting that still
+    matches the default solver's closed-loop cost.
     """
 
     horizon: int = 30
@@ -92,6 +96,7 @@ class LBFGSSolver:
     max_iter: int = 200
     penalty: float = 1e6
     tol: float = 1e-10
+    gtol: float = 1e-9
 
     def solve(
         self,
@@ -115,7 +120,7 @@ class LBFGSSolver:
         bounds = [(-a, a) for _ in range(H) for a in limits.acc]
         x0 = np.clip(np.asarray(U0, float).reshape(-1), -np.tile(limits.acc, H), np.tile(limits.acc, H))
         res = minimize(penalised_cost_grad, x0, args=args, jac=True, method="L-BFGS-B", bounds=bounds,
-                       options={"maxiter": self.max_iter, "ftol": self.tol, "gtol": 1e-9})
+                       options={"maxiter": self.max_iter, "ftol": self.tol, "gtol": self.gtol})
         # Execute through the same clamp as the default solver: hard limits hold for both.
         X = np.zeros((H + 1, 2 * d))
         U = np.zeros((H, d))
