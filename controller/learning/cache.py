@@ -57,12 +57,14 @@ def demos_key(demo_dir: str | Path) -> str:
 
 def cached_model(demo_dir: str | Path, cache_root: str | Path | None = None,
                  on_stage: Callable[[str], None] | None = None, key: str | None = None,
-                 class_dirs: Sequence[str | Path] = ()) -> tuple[Path, bool]:
+                 class_dirs: Sequence[str | Path] = (), options=None) -> tuple[Path, bool]:
     """The model learned from ``demo_dir``, learning it on a cache miss; returns (model dir, was cached).
 
     key: the cache entry's name under ``<cache root>/models/`` (default :func:`demos_key`; a caller
     passing ``class_dirs`` keys it on them too).
     class_dirs: class folders to learn with (:func:`wary.controller.learning.pipeline.learn`).
+    options: the :class:`~wary.controller.learning.options.LearnOptions` to learn with (default its
+        defaults); a caller passing options that differ from the defaults keys the entry on them.
     """
     from wary.controller.formats.demonstrations import load_demo_dir
     from wary.controller.learning.pipeline import learn
@@ -76,7 +78,7 @@ def cached_model(demo_dir: str | Path, cache_root: str | Path | None = None,
     tmp = final.parent / f".{final.name}.{os.getpid()}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        model = learn(load_demo_dir(demo_dir), on_stage=on_stage, class_dirs=class_dirs)
+        model = learn(load_demo_dir(demo_dir), options, on_stage=on_stage, class_dirs=class_dirs)
         write_model(tmp, model)
         try:
             tmp.rename(final)

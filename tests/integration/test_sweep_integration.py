@@ -1,7 +1,8 @@
 """``wary sweep`` end to end: learn, the simulator and the controller as processes over Zenoh, two trials.
 
 The controller (``wary run``) is what moves the arm while it sweeps: the orchestrator only lifts and
-lowers the brush with ``move_cp`` between trials, places the objects and sends the goal.
+lowers the brush with ``move_cp`` between trials, places the objects and sends the goal. Both tests
+share one cache folder, so the model is learned once (by the first).
 """
 
 from __future__ import annotations
@@ -16,25 +17,51 @@ import pytest
 pytestmark = pytest.mark.integration
 
 
-def test_two_sweeps_through_the_whole_stack(tmp_path):
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("sweep-cache")
+
+
+def _sweep(cache_dir, *args):
+    proc = subprocess.run([sys.executable, "-m", "wary", "sweep", "--json", "--cache-dir", str(cache_dir), *args],
+                          capture_output=True, text=True, timeout=300)
+    try:
+        doc = json.loads(proc.stdout)
+    except ValueError:
+        pytest.fail(f"wary sweep printed no JSON (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
+    assert proc.returncode == doc["exit_status"], proc.stderr[-3000:]
+    return proc, doc
+
+
+def test_two_sweeps_through_the_whole_stack(tmp_path, cache_dir):
     out = tmp_path / "trial.png"
-    proc = subprocess.run(
-        [sys.executable, "-m", "wary", "sweep", "--trials", "2", "--seed", "3", "--json", "--plot", str(out),
-         "--cache-dir", str(tmp_path / "cache")],
-        capture_output=True, text=True, timeout=240,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    doc = json.loads(proc.stdout)
+    proc, doc = _sweep(cache_dir, "--trials", "2", "--seed", "3", "--plot", str(out))
     s = doc["summary"]
     assert s["trials"] == 2 and len(doc["trials"]) == 2
     assert s["trials_touching_vase"] == 0, doc["trials"]
-    assert s["crumb_in_pan"] >= 1, doc["trials"]
+    assert s["crumbs_in_pan"] == s["crumbs"] == 2, doc["trials"]
+    assert proc.returncode == 0 and doc["exit_status"] == 0
     for t in doc["trials"]:
         assert not t["error"], t
         assert t["end_state"] in ("holding", "stopped"), t
         assert t["vase_displacement_m"]["vase_1"] < 1e-3
-        # the crumb was swept: it is far from where it was placed
+        # the crumb was swept: it is far from where it was placed, and its path says how it went
         assert np.linalg.norm(np.subtract(t["crumb_final"]["crumb_0"], t["placements"]["crumb_0"])) > 0.05, t
+        path = np.array(t["crumb_paths"]["crumb_0"])
+        assert len(path) > 10 and np.linalg.norm(path[0] - t["placements"]["crumb_0"]) < 0.003
         assert t["min_vase_distance_m"] > 0.03  # the brush kept away from the vase
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and doc["figure"] == str(out)
     assert "learned" in proc.stderr  # the first run learned the model into the cache folder
+
+
+def test_two_pairs_share_the_trials(cache_dir):
+    """``--jobs 2``: one trial on each simulator + controller pair, the results merged in trial order, the exit
+    status the summary's. Four processes at 500 Hz share this machine's 2 cores (and other suites), so the
+    controllers wait 0.5 s before calling the arm's state stale, and the crumbs are not required here."""
+    proc, doc = _sweep(cache_dir, "--trials", "2", "--jobs", "2", "--stale-after", "0.5", "--seed", "3")
+    assert doc["jobs"] == 2 and [t["index"] for t in doc["trials"]] == [0, 1]
+    assert sorted(t["pair"] for t in doc["trials"]) == [0, 1]
+    s = doc["summary"]
+    assert s["trials_touching_vase"] == 0, doc["trials"]
+    assert doc["exit_status"] == (0 if s["crumb_share"] >= 0.9 else 1)
+    assert "cached" in proc.stderr

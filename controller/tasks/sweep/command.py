@@ -1,4 +1,9 @@
-"""``wary sweep [--trials N] [--seed S] [--gui] [--json] [--plot OUT.png]``: the sweeping task, end to end.
+"""``wary sweep [--trials N] [--jobs J] [--min-success F] [--seed S] [--gui] [--json] [--plot OUT.png]``: the sweep.
+
+Progress on stderr (a ``rich`` bar when stderr is a terminal: trials done of N, crumbs in the pan so
+far, time left; one line per trial either way). Exit status: 0 when the share of crumbs in the pan over
+all trials is at least ``--min-success`` (default 0.9) and no trial touched a vase; 1 otherwise (so that
+CI and scripts can rely on it); 2 for bad input, as every command.
 
 A task's command: this module is the entry point ``sweep`` of the group ``wary.commands``
 (pyproject.toml), which :mod:`wary.controller.cli` adds to ``wary``'s sub-commands.
@@ -27,6 +32,17 @@ def add_parser(sub) -> None:
         ),
     )
     p.add_argument("--trials", type=int, default=10, metavar="N", help="number of trials (default 10)")
+    p.add_argument("--jobs", type=int, default=1, metavar="J",
+                   help="run trials on J simulator + controller pairs at once (default 1: on a 2-core machine "
+                        "one pair already uses both cores)")
+    p.add_argument("--min-success", type=float, default=0.9, metavar="F",
+                   help="exit with status 1 if the share of crumbs in the pan is below F (0-1, default 0.9); "
+                        "any trial touching a vase exits 1 too")
+    p.add_argument("--stale-after", type=float, default=None, metavar="S",
+                   help="the controllers' --stale-after (s): how long without measured_cp before a stop; raise it "
+                        "when J pairs share fewer than 2J cores (default wary run's, 0.25 with --gui)")
+    p.add_argument("--skill", choices=("dmp", "dsgmr"), default=None,
+                   help="the nominal skill to learn: the DMP or DS-GMR (default: see README, 'The sweeping task')")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the placements (default 0)")
     p.add_argument("--gui", action="store_true", help="show the simulator's PyBullet window (needs a display)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object on stdout")
@@ -45,29 +61,75 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
     from wary.controller.base.atomic import atomic_write_text
     from wary.controller.base.errors import InputError
+    from wary.controller.tasks.sweep.model import DEFAULT_SKILL
     from wary.controller.tasks.sweep.runner import SweepOptions, print_summary, run_sweep
+    from wary.controller.tasks.sweep.trials import exit_status
 
     if args.trials < 1:
         raise InputError(f"expected at least one trial, got {args.trials}", field="--trials")
+    if args.jobs < 1:
+        raise InputError(f"expected at least one job, got {args.jobs}", field="--jobs")
+    if not 0.0 <= args.min_success <= 1.0:
+        raise InputError(f"expected a share from 0 to 1, got {args.min_success}", field="--min-success")
+    if args.stale_after is not None and not args.stale_after > 0:
+        raise InputError(f"expected a positive time, got {args.stale_after}", field="--stale-after")
+    if args.skill is not None and args.model is not None:
+        raise InputError("--skill chooses what to learn; a --model already has its skill", field="--skill")
     if not 0 <= args.plot_trial < args.trials:
         raise InputError(f"expected a trial number below --trials {args.trials}, got {args.plot_trial}",
                          field="--plot-trial")
-    opts = SweepOptions(trials=args.trials, seed=args.seed, gui=args.gui, jitter=args.jitter,
+    opts = SweepOptions(trials=args.trials, seed=args.seed, gui=args.gui, jitter=args.jitter, jobs=args.jobs,
                         cache_root=None if args.cache_dir is None else Path(args.cache_dir),
                         model=None if args.model is None else Path(args.model),
-                        plot=None if args.plot is None else Path(args.plot), plot_trial=args.plot_trial)
+                        plot=None if args.plot is None else Path(args.plot), plot_trial=args.plot_trial,
+                        skill=args.skill or DEFAULT_SKILL, stale_after=args.stale_after)
     if args.demos:
         opts.demos = Path(args.demos)
     if args.scene:
         opts.scene = Path(args.scene)
-    say = (lambda s: print(s, file=sys.stderr, flush=True)) if args.json else (lambda s: print(s, flush=True))
-    doc = run_sweep(opts, say)
+    console = Console(stderr=True)
+    out = console if args.json else Console()
+    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[crumbs]}"),
+                  TextColumn("left"), TimeRemainingColumn(), console=console, transient=True,
+                  disable=not console.is_terminal) as bar:
+        task = bar.add_task("sweep", total=args.trials, crumbs="")
+
+        def say(line: str) -> None:
+            (console if args.json else out).print(line, markup=False, highlight=False, soft_wrap=True)
+
+        def on_trial(finished, n, seconds) -> None:
+            bar.update(task, completed=len(finished), crumbs=progress_text(finished, n, seconds))
+            if not console.is_terminal:  # no live bar: the same figures on a line
+                say(f"  [{len(finished)}/{n}] {progress_text(finished, n, seconds)}")
+
+        doc = run_sweep(opts, say, on_trial)
+    status = exit_status(doc["summary"], args.min_success)
+    doc["min_success"] = args.min_success
+    doc["exit_status"] = status
     if args.output:
         atomic_write_text(args.output, json.dumps(doc, indent=1) + "\n")
     if args.json:
         print(json.dumps(doc))
     else:
         print_summary(doc, say)
-    return 0
+    if status:
+        s = doc["summary"]
+        why = (f"{s['trials_touching_vase']} trial(s) touched a vase" if s["trials_touching_vase"]
+               else f"crumbs in the pan {100 * (s['crumb_share'] or 0):.1f} % < "
+                    f"--min-success {100 * args.min_success:g} %")
+        print(f"wary sweep: {why}", file=sys.stderr)
+    return status
+
+
+def progress_text(finished, n: int, seconds: float) -> str:
+    """Crumbs in the pan so far and the time left at the rate so far (finished: the trial results so far)."""
+    crumbs = sum(len(r.crumbs_in_pan) for r in finished)
+    ok = sum(sum(bool(v) for v in r.crumbs_in_pan.values()) for r in finished)
+    touched = sum(r.vase_contacts > 0 for r in finished)
+    left = seconds / len(finished) * (n - len(finished)) if finished else float("nan")
+    return (f"crumbs in the pan {ok}/{crumbs}" + (f", vase touched in {touched}" if touched else "")
+            + (f", {left:.0f} s left" if finished and len(finished) < n else ""))

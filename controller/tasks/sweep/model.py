@@ -21,14 +21,20 @@ from wary.controller.tasks.sweep.classes import CLASS_DIR
 # (they then came from the built-in catalogue) must not be reused.
 KEY_SALT = b"sweep model: task classes carried in the model\0"
 
+#: The nominal skill ``wary sweep`` learns by default (``--skill``); see README, "The sweeping task".
+DEFAULT_SKILL = "dmp"
 
-def sweep_model_key(demo_dir: str | Path) -> str:
-    """Hex key (16 digits) of the demonstrations, the wary version and the demonstrated classes' task files."""
+
+def sweep_model_key(demo_dir: str | Path, skill: str = DEFAULT_SKILL) -> str:
+    """Hex key (16 digits) of the demonstrations, the wary version, the demonstrated classes' task files and the
+    nominal skill's kind."""
     from wary.controller.formats.demonstrations import load_demo_dir
     from wary.controller.learning.cache import demos_key
 
     h = hashlib.sha256(demos_key(demo_dir).encode())
     h.update(KEY_SALT)
+    if skill != "dmp":  # the DMP's models keep the keys they were cached under
+        h.update(b"skill " + skill.encode() + b"\0")
     classes = sorted({o.class_name for d in load_demo_dir(demo_dir) for o in d.obstacles})
     for c in classes:
         f = CLASS_DIR / f"{c}.yaml"
@@ -37,10 +43,11 @@ def sweep_model_key(demo_dir: str | Path) -> str:
 
 
 def sweep_model(demo_dir: str | Path, cache_root: str | Path | None = None,
-                on_stage: Callable[[str], None] | None = None) -> tuple[Path, bool]:
-    """The model learned from ``demo_dir`` (default options, the task's classes), learning it on a cache miss;
-    (dir, was cached)."""
+                on_stage: Callable[[str], None] | None = None, skill: str = DEFAULT_SKILL) -> tuple[Path, bool]:
+    """The model learned from ``demo_dir`` (default options but the nominal ``skill``: ``dmp`` or ``dsgmr``; the
+    task's classes), learning it on a cache miss; (dir, was cached)."""
     from wary.controller.learning.cache import cached_model
+    from wary.controller.learning.options import LearnOptions
 
-    return cached_model(demo_dir, cache_root, on_stage, key=f"sweep-{sweep_model_key(demo_dir)}",
-                        class_dirs=(CLASS_DIR,))
+    return cached_model(demo_dir, cache_root, on_stage, key=f"sweep-{sweep_model_key(demo_dir, skill)}",
+                        class_dirs=(CLASS_DIR,), options=LearnOptions(skill=skill))

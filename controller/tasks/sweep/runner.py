@@ -24,13 +24,17 @@
 from __future__ import annotations
 
 import json
+import threading
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from wary.controller.base.errors import WaryError
+from wary.controller.tasks.sweep.pool import run_pooled
+from wary.controller.tasks.sweep.scene import CRUMB
 from wary.controller.tasks.sweep.trials import (
     ObjectPlacement,
     TrialResult,
@@ -38,6 +42,7 @@ from wary.controller.tasks.sweep.trials import (
     sample_placements,
     score,
     summarise,
+    thin_path,
 )
 
 LIFT = 0.05  # m above the plane while the objects are placed
@@ -62,7 +67,10 @@ class SweepOptions:
     """Options of ``wary sweep``: what to run, how many trials, where the placements come from, outputs.
 
     ``jitter``, ``min_gap``: m (:func:`.trials.sample_placements`). ``timeout``: s per stage.
-    ``plot``: a PNG of trial ``plot_trial`` (None: no figure).
+    ``stale_after``: the controllers' ``--stale-after`` (s; None: theirs, or ``GUI_STALE_AFTER`` with ``gui``).
+    ``skill``: the nominal skill learned (``dmp``, ``dsgmr``; not used with ``model``).
+    ``plot``: a PNG of trial ``plot_trial`` (None: no figure). ``jobs``: simulator + controller pairs
+    running trials at once (:mod:`.pool`; each pair on its own loopback ports).
     """
 
     demos: Path = field(default_factory=lambda: examples_root() / "demos")
@@ -77,6 +85,9 @@ class SweepOptions:
     plot: Path | None = None
     plot_trial: int = 0
     timeout: float = 30.0
+    jobs: int = 1
+    skill: str = "dmp"
+    stale_after: float | None = None
 
 
 def _fail(msg: str, *procs) -> SweepError:
@@ -100,8 +111,13 @@ class _Stack:
     client: object
 
 
-def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
-    """Run the trials; returns ``{"summary": ..., "trials": [...], ...}``. Raises :class:`SweepError`."""
+def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
+              on_trial: Callable[[list[TrialResult], int, float], None] | None = None) -> dict:
+    """Run the trials; returns ``{"summary": ..., "trials": [...], ...}``. Raises :class:`SweepError`.
+
+    ``on_trial(finished, n, seconds)``: after each trial, the trials finished so far (in the order they
+    finished), the number of trials and the seconds since the first pair was ready (for a progress display).
+    """
     from wary.controller.base.errors import InputError
     from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
     from wary.controller.formats.demonstrations import load_demo_dir
@@ -126,63 +142,97 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print) -> dict:
     if opts.model is not None:
         model_dir = Path(opts.model)
     else:
-        model_dir, cached = sweep_model(opts.demos, opts.cache_root, on_stage=lambda s: say(f"  learning: {s}"))
+        model_dir, cached = sweep_model(opts.demos, opts.cache_root, on_stage=lambda s: say(f"  learning: {s}"),
+                                        skill=opts.skill)
         say(f"model: {model_dir} ({'cached' if cached else f'learned in {time.monotonic() - t0:.0f} s'})")
     places = demonstrated_places(load_demo_dir(opts.demos))
     objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
                if setup.object_for(o.class_name) is not None]
     if not objects:
         raise InputError("the scene has no loose objects to sweep", file=opts.scene, field="obstacles")
-    rng = np.random.default_rng(opts.seed)
     start, goal = np.array(scene.start, float), np.array(scene.goal, float)
+    rng = np.random.default_rng(opts.seed)
+    # drawn in trial order before any trial runs: trial k is the same whatever --jobs is
+    draws = [sample_placements(rng, objects, places, start=start, jitter=opts.jitter, min_gap=opts.min_gap)
+             for _ in range(opts.trials)]
     start3, goal3 = to_base(start, origin)[0], to_base(goal, origin)[0]
     po = [str(v) for v in origin]
-    sim_port, ctl_port = free_tcp_port(), free_tcp_port()
-    sim = WaryProcess("sim", "--scene", str(opts.scene), "--plane-origin", *po, "--listen", loopback(sim_port),
-                      *(["--gui"] if opts.gui else []), name="sim")
-    # A PyBullet window (software OpenGL on this machine) takes a core: the arm's state then arrives
-    # late now and then, so with --gui the controller waits longer before calling it stale.
-    stale = ["--stale-after", str(GUI_STALE_AFTER)] if opts.gui else []
-    ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--listen", loopback(ctl_port),
-                      "--connect", loopback(sim_port), *stale, name="run")
-    client = None
-    results: list[TrialResult] = []
-    figure_data = None
-    try:
-        sim.start()
-        ctl.start()
-        client = SweepClient([loopback(sim_port), loopback(ctl_port)])
-        stack = _Stack(sim, ctl, client)
-        say("starting the simulator and the controller ...")
-        _wait_up(stack, opts.timeout)
-        if not client.enable_and_home(opts.timeout):
-            raise _fail(f"the arm did not enable and home: {client.state}", sim)
-        say(f"arm enabled and homed; {opts.trials} trial(s), seed {opts.seed}")
-        for k in range(opts.trials):
-            placements = sample_placements(rng, objects, places, start=start, jitter=opts.jitter,
-                                           min_gap=opts.min_gap)
-            res, data = _trial(stack, k, placements, origin, start3, goal3, opts, to_base, to_plane)
-            results.append(res)
-            if k == opts.plot_trial:
-                figure_data = data
-            say(_trial_line(res))
-    finally:
-        if client is not None:
-            client.close()
-        ctl_log = ctl.cleanup()
-        sim.cleanup()
+    jobs = max(1, min(opts.jobs, opts.trials))
+    figure_data: dict = {}
+    logs: dict[int, str] = {}
+    t_trials = [0.0]
+    ports = [(free_tcp_port(), free_tcp_port()) for _ in range(jobs)]  # in one thread: never the same twice
+
+    @contextmanager
+    def pair(j: int):
+        sim_port, ctl_port = ports[j]
+        sim = WaryProcess("sim", "--scene", str(opts.scene), "--plane-origin", *po, "--listen", loopback(sim_port),
+                          *(["--gui"] if opts.gui else []), name=f"sim{j}" if jobs > 1 else "sim")
+        # A PyBullet window (software OpenGL on this machine) takes a core: the arm's state then arrives
+        # late now and then, so with --gui the controller waits longer before calling it stale.
+        stale_after = opts.stale_after if opts.stale_after is not None else (GUI_STALE_AFTER if opts.gui else None)
+        stale = [] if stale_after is None else ["--stale-after", str(stale_after)]
+        ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--listen", loopback(ctl_port),
+                          "--connect", loopback(sim_port), *stale, name=f"run{j}" if jobs > 1 else "run")
+        client = None
+        try:
+            sim.start()
+            ctl.start()
+            client = SweepClient([loopback(sim_port), loopback(ctl_port)])
+            stack = _Stack(sim, ctl, client)
+            _wait_up(stack, opts.timeout)
+            if not client.enable_and_home(opts.timeout):
+                raise _fail(f"the arm did not enable and home: {client.state}", sim)
+            with lock:
+                if not t_trials[0]:
+                    t_trials[0] = time.monotonic()
+
+            def one(k: int) -> TrialResult:
+                res, data = _trial(stack, k, draws[k], origin, start3, goal3, opts, to_base, to_plane)
+                res.pair = j
+                if k == opts.plot_trial:
+                    figure_data["data"] = data
+                return res
+
+            yield one
+        finally:
+            if client is not None:
+                client.close()
+            logs[j] = ctl.cleanup()
+            sim.cleanup()
+
+    lock = threading.Lock()
+    say(f"starting {jobs} simulator and controller pair(s); {opts.trials} trial(s), seed {opts.seed}")
+
+    def done(k: int, j: int, res: TrialResult) -> None:
+        finished.append(res)
+        say(_trial_line(res))
+        if on_trial is not None:
+            on_trial(finished, opts.trials, time.monotonic() - (t_trials[0] or time.monotonic()))
+
+    finished: list[TrialResult] = []
+    results = run_pooled(opts.trials, jobs, pair, done)
+    ctl_log = "\n".join(logs[j] for j in sorted(logs) if logs[j])
     summary = summarise(results)
     doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
-           "scene": str(opts.scene), "seed": opts.seed, "jitter_m": opts.jitter}
-    if opts.plot is not None and figure_data is not None:
+           "scene": str(opts.scene), "seed": opts.seed, "jitter_m": opts.jitter, "jobs": jobs,
+           "skill": _skill_kind(model_dir)}
+    if opts.plot is not None and "data" in figure_data:
         from wary.controller.tasks.sweep.figure import plot_trial
 
-        plot_trial(opts.plot, scene, figure_data, results[opts.plot_trial], model_dir)
+        plot_trial(opts.plot, scene, figure_data["data"], results[opts.plot_trial], model_dir)
         doc["figure"] = str(opts.plot)
         say(f"wrote {opts.plot}")
     if any(r.end_state == "fault" for r in results):
         say("controller log (last lines):\n" + "\n".join(ctl_log.splitlines()[-20:]))
     return doc
+
+
+def _skill_kind(model_dir: Path) -> str:
+    """The nominal skill's kind a model records (``skill.yaml``'s ``skill.kind``)."""
+    from wary.controller.model.files import read_model
+
+    return read_model(model_dir).skill.kind
 
 
 def _wait_up(stack: _Stack, timeout: float) -> None:
@@ -260,6 +310,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
     if end is None:
         res.error = reason
     tracks = {p.id: to_plane(c.track(p.id), origin) if len(c.track(p.id)) else np.zeros((0, 2)) for p in placements}
+    res.crumb_paths = {p.id: thin_path(tracks[p.id]) for p in placements if p.cls == CRUMB}
     return res, {"tool": tool, "tracks": tracks, "placements": placements, "report": report}
 
 
@@ -298,7 +349,8 @@ def print_summary(doc: dict, say: Callable[[str], None] = print) -> None:
     """The summary in words."""
     s = doc["summary"]
     say("")
-    say(f"{s['trials']} trials: crumb in the pan {s['crumb_in_pan']} ({100 * s['crumb_in_pan_rate']:.0f} %), "
+    say(f"{s['trials']} trials: crumbs in the pan {s['crumbs_in_pan']} of {s['crumbs']} "
+        f"({100 * (s['crumb_share'] or 0):.1f} %), every crumb of the trial in {s['crumb_in_pan']} trials, "
         f"vase touched in {s['trials_touching_vase']} ({s['vase_contact_steps']} physics steps), "
         f"vase moved at most {1000 * (s['vase_displacement_max_m'] or 0):.2f} mm")
     t = s["time_s"]

@@ -83,6 +83,8 @@ class TrialResult:
     protective_stops: pauses the controller made. min_vase_distance_m: closest the tool tip came to
     a vase's axis (m). crumb_final: id -> [x, y] m where it ended. error: why the trial did not
     finish (a timeout). resumes: the transient stops after which the goal was sent again.
+    pair: which simulator + controller pair ran it (``--jobs``). crumb_paths: id -> its [x, y] m on
+    ``scene/obstacles`` while the controller swept, at most every ``PATH_STEP`` m.
     """
 
     index: int
@@ -98,6 +100,8 @@ class TrialResult:
     crumb_final: dict[str, list[float]] = field(default_factory=dict)
     error: str = ""
     resumes: list[str] = field(default_factory=list)
+    pair: int = 0
+    crumb_paths: dict[str, list[list[float]]] = field(default_factory=dict)
 
     @property
     def crumb_ok(self) -> bool:
@@ -146,9 +150,37 @@ def score(index: int, placements: Sequence[ObjectPlacement], report: Mapping, to
                        {k: [round(float(v), 5) for v in finals[k]] for k in crumbs})
 
 
+PATH_STEP = 0.001  # m between the points of a crumb's path in the results
+
+
+def thin_path(path: np.ndarray, step: float = PATH_STEP) -> list[list[float]]:
+    """The points of a path (n, 2) m each at least ``step`` m from the last kept (and the end), rounded to 0.1 mm."""
+    path = np.asarray(path, float).reshape(-1, 2)
+    keep: list[np.ndarray] = []
+    for p in path:
+        if not keep or np.linalg.norm(p - keep[-1]) >= step:
+            keep.append(p)
+    if len(path) and (len(keep) < 2 or not np.array_equal(keep[-1], path[-1])):
+        keep.append(path[-1])
+    return [[round(float(v), 4) for v in p] for p in keep]
+
+
+def exit_status(summary: Mapping, min_success: float) -> int:
+    """``wary sweep``'s exit status: 1 if the share of crumbs in the pan is below ``min_success`` (0-1) or any
+    trial touched a vase, else 0."""
+    share = summary.get("crumb_share")
+    return 1 if (share is None or share < min_success or summary.get("trials_touching_vase", 0) > 0) else 0
+
+
 def summarise(results: Sequence[TrialResult]) -> dict:
-    """The figures over all trials (counts, rates, worst cases)."""
+    """The figures over all trials (counts, rates, worst cases).
+
+    ``crumb_in_pan`` counts trials with every crumb in the pan; ``crumbs``/``crumbs_in_pan``/``crumb_share``
+    count the crumbs themselves over all trials (what ``--min-success`` is compared with).
+    """
     n = len(results)
+    crumbs = sum(len(r.crumbs_in_pan) for r in results)
+    crumbs_in = sum(sum(bool(v) for v in r.crumbs_in_pan.values()) for r in results)
     times = np.array([r.time_s for r in results], float) if n else np.zeros(0)
     dist = [r.min_vase_distance_m for r in results if r.min_vase_distance_m is not None]
     moved = [m for r in results for m in r.vase_displacement_m.values()]
@@ -156,6 +188,9 @@ def summarise(results: Sequence[TrialResult]) -> dict:
         "trials": n,
         "crumb_in_pan": sum(r.crumb_ok for r in results),
         "crumb_in_pan_rate": round(sum(r.crumb_ok for r in results) / n, 4) if n else None,
+        "crumbs": crumbs,
+        "crumbs_in_pan": crumbs_in,
+        "crumb_share": round(crumbs_in / crumbs, 4) if crumbs else None,
         "trials_touching_vase": sum(r.vase_contacts > 0 for r in results),
         "vase_contact_steps": sum(r.vase_contacts for r in results),
         "vase_displacement_max_m": round(max(moved), 6) if moved else None,

@@ -1,0 +1,95 @@
+"""``wary sweep``'s own parts without processes: the trials shared among --jobs workers, the exit status, progress."""
+
+from __future__ import annotations
+
+import threading
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+from wary.controller.tasks.sweep.command import progress_text
+from wary.controller.tasks.sweep.pool import run_pooled
+from wary.controller.tasks.sweep.trials import TrialResult, exit_status, summarise, thin_path
+
+
+def _result(k, crumbs, vase_steps=0):
+    return TrialResult(k, {}, {f"crumb_{i}": ok for i, ok in enumerate(crumbs)}, {"vase_9": {"tool": vase_steps}},
+                       {"vase_9": 0.0}, 1.0, "holding")
+
+
+def test_two_workers_share_the_trials_and_results_come_in_trial_order():
+    opened, closed, ran = [], [], {}
+    rng = np.random.default_rng(0)
+    pauses = rng.uniform(0.0, 0.02, 12)
+
+    @contextmanager
+    def worker(j):
+        opened.append(j)
+        try:
+            def run(k):
+                time.sleep(pauses[k])  # trials end out of order
+                ran[k] = (j, threading.current_thread().name)
+                return ("result", k, j)
+
+            yield run
+        finally:
+            closed.append(j)
+
+    seen = []
+    out = run_pooled(12, 2, worker, lambda k, j, r: seen.append(k))
+    assert [r[1] for r in out] == list(range(12))
+    assert sorted(opened) == [0, 1] and sorted(closed) == [0, 1]
+    assert {j for j, _ in ran.values()} == {0, 1}  # both pairs used
+    assert all(r[2] == ran[r[1]][0] for r in out)
+    assert sorted(seen) == list(range(12))
+    assert run_pooled(1, 4, worker)[0][1] == 0 and len(opened) == 3  # never more workers than trials
+
+
+def test_a_failing_worker_stops_the_others_and_closes_them():
+    closed = []
+
+    @contextmanager
+    def worker(j):
+        try:
+            def run(k):
+                if k == 3:
+                    raise RuntimeError("the simulator exited")
+                time.sleep(0.005)
+                return k
+
+            yield run
+        finally:
+            closed.append(j)
+
+    with pytest.raises(RuntimeError, match="simulator exited"):
+        run_pooled(200, 2, worker)
+    assert sorted(closed) == [0, 1]
+
+
+def test_exit_status_below_min_success_or_on_a_vase_contact():
+    good = summarise([_result(0, [True, True]), _result(1, [True])])
+    assert good["crumbs"] == 3 and good["crumbs_in_pan"] == 3 and good["crumb_share"] == 1.0
+    assert exit_status(good, 0.9) == 0
+    # 9 of 10 crumbs: exactly 0.9 passes, 0.95 does not
+    nine = summarise([_result(0, [True, True, True]), _result(1, [True, True, False]),
+                      _result(2, [True, True]), _result(3, [True, True])])
+    assert nine["crumb_share"] == 0.9 and nine["crumb_in_pan"] == 3  # trials with every crumb in
+    assert exit_status(nine, 0.9) == 0 and exit_status(nine, 0.95) == 1
+    # every crumb in, but one trial touched the vase: 1 whatever --min-success is
+    touched = summarise([_result(0, [True]), _result(1, [True], vase_steps=2)])
+    assert touched["crumb_share"] == 1.0 and exit_status(touched, 0.0) == 1
+
+
+def test_progress_text_counts_crumbs_and_time_left():
+    done = [_result(0, [True, False]), _result(1, [True], vase_steps=1)]
+    text = progress_text(done, 10, 20.0)
+    assert "crumbs in the pan 2/3" in text and "vase touched in 1" in text and "80 s left" in text
+    assert "left" not in progress_text(done, 2, 20.0)
+
+
+def test_thin_path_keeps_the_ends_and_millimetre_steps():
+    p = np.column_stack([np.linspace(0, 0.01, 101), np.zeros(101)])
+    out = thin_path(p)
+    assert out[0] == [0.0, 0.0] and out[-1] == [0.01, 0.0] and len(out) == 11
+    assert thin_path(np.zeros((0, 2))) == []
