@@ -7,12 +7,16 @@
      "ignored": {"servo_cp": 0, ...}, "clamped": 0, "sim_time": 12.3, "wall_time": 12.3,
      "physics_steps": 12345,
      "overruns": 0, "step_us_p50": 21.0, "step_us_p99": 48.2, "publish_us_p50": 80.1,
-     "publish_us_p99": 150.3, "publish_hz": 499.8, "contacts": {"cat_0": 0, ...}}
+     "publish_us_p99": 150.3, "publish_hz": 499.8, "publish_gaps": 0, "publish_gap_ms_max": 2.3,
+     "contacts": {"cat_0": 0, ...}}
 
 ``received``, ``dropped`` and ``ignored`` count per input topic (:mod:`wary.sim.inbox`; the
 registered simulator rigs add theirs, whatever the scene, :mod:`wary.sim.rigs`). ``contacts``
 counts, per obstacle (keyed by its detection id on ``scene/obstacles``), the physics steps in which
-the arm touched it.
+the arm touched it. ``publish_gaps`` counts, since the start, the times two consecutive joint
+publishes were more than ``PUBLISH_GAP`` apart (the process was not scheduled, or its loop fell
+behind: the simulator's own evidence that it was starved, which the tests read before blaming a
+stale-state stop on the machine's load); ``publish_gap_ms_max`` is the largest gap in the last second.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import numpy as np
 from wary.sim.arm import ArmBehaviour
 from wary.sim.inbox import Inbox
 
+PUBLISH_GAP = 0.025  # s: half the controller's 50 ms staleness budget, twelve joint periods at 500 Hz
+
 
 class Timings:
     """The last physics-step and publish durations (ns) and publish times (monotonic s)."""
@@ -32,11 +38,20 @@ class Timings:
         self.step_ns: collections.deque[int] = collections.deque(maxlen=20000)
         self.pub_ns: collections.deque[int] = collections.deque(maxlen=10000)
         self.pub_times: collections.deque[float] = collections.deque(maxlen=4000)
+        self.gaps = 0  # publishes more than PUBLISH_GAP after the one before, since the start
 
     def published(self, duration_ns: int) -> None:
         """Record one publish of the joint messages that took ``duration_ns``, ending now."""
-        self.pub_times.append(time.monotonic())
+        now = time.monotonic()
+        if self.pub_times and now - self.pub_times[-1] > PUBLISH_GAP:
+            self.gaps += 1
+        self.pub_times.append(now)
         self.pub_ns.append(duration_ns)
+
+    def max_gap_ms(self, now: float) -> float:
+        """The largest gap between consecutive joint publishes over the last second, ms (0 with fewer than two)."""
+        recent = [t for t in self.pub_times if now - t <= 1.0]
+        return 1000.0 * float(np.diff(recent).max()) if len(recent) > 1 else 0.0
 
     def publish_hz(self, now: float) -> float:
         """The joint messages' rate over the last second (Hz; 0 with fewer than three)."""
@@ -78,5 +93,7 @@ def status_document(arm_name: str, arm: ArmBehaviour, inbox: Inbox, timings: Tim
         "overruns": overruns,
         **timings.percentiles_us(),
         "publish_hz": round(timings.publish_hz(time.monotonic()), 2),
+        "publish_gaps": timings.gaps,
+        "publish_gap_ms_max": round(timings.max_gap_ms(time.monotonic()), 2),
         "contacts": contacts,
     }

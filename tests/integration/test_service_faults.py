@@ -33,7 +33,7 @@ from wary.controller.wire import codec
 from wary.sim.launch import SimProcess
 
 from tests.support.fault_proxy import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FaultProxy
-from tests.support.service_rig import ORIGIN, RERUN_ON_STALL, Rig, nominal_path, raise_if_starved
+from tests.support.service_rig import NEVER_RERUN, ORIGIN, RERUN_ON_STALL, Rig, nominal_path, raise_if_starved
 
 pytestmark = pytest.mark.integration
 
@@ -95,6 +95,7 @@ def rig(planar_model_dir, tmp_path_factory):
     model_dir = tmp_path_factory.mktemp("faults") / "model"
     shutil.copytree(planar_model_dir, model_dir)
     r = ProxyRig(model_dir)
+    r.source_model_dir = planar_model_dir
     try:
         yield r.start()
     finally:
@@ -108,7 +109,7 @@ def delta(after: dict, before: dict, *names: str) -> dict:
 # ------------------------------------------------------------------------- duplicates and order
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_duplicated_late_and_out_of_order_measured_cp_are_dropped_and_counted(rig):
     c = rig.client
     c.publish_obstacles([])
@@ -134,7 +135,7 @@ def test_duplicated_late_and_out_of_order_measured_cp_are_dropped_and_counted(ri
     assert rig.ctl.alive() and "dropped duplicate stamp relay/PSM1/measured_cp" in rig.ctl.log_text()
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_a_delayed_measured_cp_stream_is_reported_bounded_and_recovers(rig):
     # 80 ms on every pose: later than the 50 ms staleness budget, yet arrivals stay 2 ms apart, so
     # only the stamps' lag tells; documented: accepted, reported as late, and during a motion
@@ -168,7 +169,7 @@ def test_a_delayed_measured_cp_stream_is_reported_bounded_and_recovers(rig):
     assert rig.ctl.alive()
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_with_adapt_lag_a_slow_link_is_measured_and_goals_are_reached(planar_model_dir):
     # the same 80 ms on every pose, to a controller run with --adapt-lag: the lag it measures during
     # the first motion (the sim's ~3 ms plus the link's 80) is used from then on, so motions reach
@@ -202,7 +203,7 @@ def test_with_adapt_lag_a_slow_link_is_measured_and_goals_are_reached(planar_mod
     assert len(after) == 2 and all(e[0] == "holding" and e[2] < 0.002 for e in after), ends
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_duplicated_and_older_goals_and_obstacles_are_ignored(rig):
     c = rig.client
     start, goal = np.array([0.02, 0.02]), np.array([0.12, 0.08])
@@ -217,6 +218,7 @@ def test_duplicated_and_older_goals_and_obstacles_are_ignored(rig):
     t_goal = time.time()
     the_goal = codec.encode_pose_stamped(codec.PoseStamped(base(goal), stamp=t_goal, frame_id=FRAME))
     c.start_recording()
+    rig.mark()
     c.put_raw("controller/goal", the_goal)
     assert c.wait_state(("moving",), 5) is not None, rig.logs()
     moving = c.status
@@ -248,7 +250,7 @@ JUMP = re.compile(r"^clock jump: relay/PSM1/(measured_cp|operating_state) stamps
 DOUBT = "relay/PSM1/operating_state in doubt: "  # the stop when an operating_state beats measured_cp to it
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_then_reaches(rig):
     c = rig.client
     c.publish_obstacles([])
@@ -258,6 +260,7 @@ def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_then_reaches(rig):
         for jump in (+3600.0, -3600.0):
             rig.ready_at(start)
             before = c.fresh_status()
+            rig.mark()
             c.send_goal(base(goal))
             assert c.wait_state(("moving",), 5) is not None, rig.logs()
             settle(0.3)
@@ -266,7 +269,7 @@ def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_then_reaches(rig):
             rig.proxy.set(OPERATING_STATE, offset=offset)
             end = c.wait_state(("stopped", "holding", "fault"), 5)
             assert end is not None, rig.logs()
-            raise_if_starved(end)
+            raise_if_starved(end, c, rig.sim_before)
             m = JUMP.match(end["reason"])
             assert end["state"] == "stopped" and (m or end["reason"].startswith(DOUBT)), end["reason"]
             assert m is None or float(m[2]) == pytest.approx(jump, abs=0.1)
@@ -290,7 +293,7 @@ def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_then_reaches(rig):
     assert "the sender's clock jumped by" in rig.ctl.log_text()
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_a_goal_from_a_jumped_clock_is_held_until_a_second_one_confirms_it(rig):
     c = rig.client
     c.publish_obstacles([])
@@ -327,6 +330,7 @@ def test_a_model_replaced_while_moving_is_used_from_the_next_goal(rig):
     assert old_digest == digest(rig.model_dir)
     slower = dataclasses.replace(old, duration=1.5 * old.duration)
     c.start_recording()
+    rig.mark()
     c.send_goal(base(goal))
     assert c.wait_state(("moving",), 5) is not None, rig.logs()
     write_model(rig.model_dir, slower)  # what wary learn does: the whole directory swapped in one step
@@ -337,7 +341,7 @@ def test_a_model_replaced_while_moving_is_used_from_the_next_goal(rig):
     end = c.wait_state(("holding", "stopped", "fault"), 20)
     c.stop_recording()
     assert end is not None, rig.logs()
-    raise_if_starved(end)
+    raise_if_starved(end, c, rig.sim_before)
     assert mid["state"] == "moving" and mid["model_pending"], "the new model was not staged during the motion"
     assert end["state"] == "holding" and end["model_loaded"]["digest"] == old_digest  # finished on the old model
     assert end["model_watch"]["on_disk"] == "loaded" and end["model_watch"]["latest"] == new_digest
@@ -352,18 +356,27 @@ def test_a_model_replaced_while_moving_is_used_from_the_next_goal(rig):
 
 @RERUN_ON_STALL
 def test_a_deleted_model_directory_is_reported_and_the_service_keeps_running(rig):
+    # a rerun gets the module's rig as the first attempt left it, the directory deleted: put the
+    # model back first (and again at the end, for whatever runs later on this rig)
     c = rig.client
     c.publish_obstacles([])
+    if not rig.model_dir.exists():
+        shutil.copytree(rig.source_model_dir, rig.model_dir)
+        assert wait_until(lambda: c.status["model_watch"]["on_disk"] == "loaded", 5), c.status["model_watch"]
     loaded = c.fresh_status()["model_loaded"]["digest"]
-    shutil.rmtree(rig.model_dir)
-    assert wait_until(lambda: c.status["model_watch"]["on_disk"] == "missing", 5), c.status["model_watch"]
-    start, goal = np.array([0.02, 0.02]), np.array([0.08, 0.06])
-    rig.ready_at(start)
-    end, path = rig.go(goal)
-    assert end["state"] == "holding", (end, rig.logs())
-    assert np.linalg.norm(path[-1] - goal) < 0.002
-    assert end["model_loaded"]["digest"] == loaded and end["model_watch"]["on_disk"] == "missing"
-    assert rig.ctl.alive() and "is gone: running on the loaded model" in rig.ctl.log_text()
+    try:
+        shutil.rmtree(rig.model_dir)
+        assert wait_until(lambda: c.status["model_watch"]["on_disk"] == "missing", 5), c.status["model_watch"]
+        start, goal = np.array([0.02, 0.02]), np.array([0.08, 0.06])
+        rig.ready_at(start)
+        end, path = rig.go(goal)
+        assert end["state"] == "holding", (end, rig.logs())
+        assert np.linalg.norm(path[-1] - goal) < 0.002
+        assert end["model_loaded"]["digest"] == loaded and end["model_watch"]["on_disk"] == "missing"
+        assert rig.ctl.alive() and "is gone: running on the loaded model" in rig.ctl.log_text()
+    finally:
+        if not rig.model_dir.exists():
+            shutil.copytree(rig.source_model_dir, rig.model_dir)
 
 
 # ----------------------------------------------------------------------------------------- router
@@ -405,7 +418,7 @@ class RouterRig(Rig):
 STALE = re.compile(r"^arm state stale: no measured_cp for (\d+) ms$")
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_router_killed_and_restarted_mid_motion_stops_reports_and_recovers(planar_model_dir, tmp_path):
     r = RouterRig(planar_model_dir, tmp_path)
     try:

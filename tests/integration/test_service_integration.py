@@ -34,7 +34,15 @@ from wary.sim.launch import SimProcess
 from wary.sim.layout import default_obstacle_geometry
 
 from tests.support.paths import SCENES
-from tests.support.service_rig import OBSTACLES_KEY, ORIGIN, RERUN_ON_STALL, Rig, nominal_path, raise_if_starved
+from tests.support.service_rig import (
+    NEVER_RERUN,
+    OBSTACLES_KEY,
+    ORIGIN,
+    RERUN_ON_STALL,
+    Rig,
+    nominal_path,
+    raise_if_starved,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -171,7 +179,7 @@ def test_random_bytes_on_every_subscribed_key_are_dropped_and_counted(rig):
     assert end["state"] == "holding", (end, rig.logs())
 
 
-@RERUN_ON_STALL
+@NEVER_RERUN
 def test_killing_the_simulator_stops_streaming_within_100_ms_and_a_restart_works(rig):
     c = rig.client
     start, goal = np.array([0.05, 0.05]), np.array([0.15, 0.10])
@@ -223,10 +231,11 @@ def test_wary_move_then_wary_goal_waits_for_the_arrival_and_wary_status_reports_
     assert np.linalg.norm(rig.client.position() - start) < 5e-4
     assert wait_until(lambda: rig.client.status["arm_problem"] == "", 5), rig.client.status
     goal = to_base(np.array([0.09, 0.07]), ORIGIN)[0]
+    rig.mark()
     done = wary_cli(rig, "goal", *(f"{v:.6f}" for v in goal), "--wait", "--json", "--timeout", "30")
     end = json.loads(done.stdout) if done.stdout.strip() else {}
     if end:
-        raise_if_starved(end)
+        raise_if_starved(end, rig.client, rig.sim_before)
     assert done.returncode == 0, (done.stdout, done.stderr, rig.logs())
     assert end["state"] == "holding" and end["distance_to_goal_m"] < 0.002, end
     assert np.allclose(end["goal"], goal, atol=1e-6)

@@ -104,11 +104,12 @@ class Setup:
         """Send the scene's goal; (monotonic time sent, time the motion ended, the final status)."""
         c = self.client
         t0 = time.monotonic()
+        before = c.sim_status
         c.send_goal(to_base(np.array(self.scene.goal), ORIGIN)[0])
         assert c.wait_state(("moving",), 5) is not None, self.logs()
         end = c.wait_state(("holding", "stopped", "fault"), 30)
         assert end is not None, self.logs()
-        raise_if_starved(end)
+        raise_if_starved(end, c, before)
         return t0, time.monotonic(), end
 
     def stop(self) -> None:
@@ -127,7 +128,7 @@ def run(planar_model_dir, tmp_path_factory):
         fx = FoxgloveClient(setup.view_port).start()
         assert wait_until(lambda: len(fx.channels) >= 4 or fx.error is not None, 20), (fx.error, setup.logs())
         recorder = WireRecorder(setup.client.session)
-        for attempt in range(3):  # a stale arm on a loaded 2-core machine stops a motion (LoadStall): again
+        for attempt in range(3):  # the simulator starved (LoadStall, with its evidence): again
             setup.ready()
             try:
                 t0, t1, end = setup.go()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from wary.controller.client.controller import ControllerClient, wait_until
@@ -18,6 +20,8 @@ OBSTACLES_KEY = "test/obstacles"
 class Rig:
     """One simulator, one controller and a client."""
 
+    sim_before: dict | None = None  # the simulator's status at the last motion's start (:meth:`mark`)
+
     def __init__(self, model_dir):
         self.model_dir = model_dir
         self.sim_port = free_tcp_port()
@@ -26,6 +30,10 @@ class Rig:
         self.ctl = WaryProcess("run", "--model", str(model_dir), "--listen", loopback(self.ctl_port),
                                "--connect", loopback(self.sim_port), "--obstacles-key", OBSTACLES_KEY, name="run")
         self.client: ControllerClient | None = None
+
+    def mark(self) -> None:
+        """Keep the simulator's latest status as the start of a motion's window (:func:`raise_if_starved`)."""
+        self.sim_before = self.client.sim_status
 
     def start(self) -> Rig:
         self.sim.start()
@@ -53,6 +61,7 @@ class Rig:
         """Send a goal and wait for the controller to finish; returns (final status, path in task coordinates)."""
         c = self.client
         c.start_recording()
+        self.mark()
         c.send_goal(to_base(np.asarray(task_goal, float), ORIGIN)[0])
         assert c.wait_state(("moving",), 5) is not None, (c.status, self.logs())
         return self.finish(timeout)
@@ -63,7 +72,7 @@ class Rig:
         end = c.wait_state(("holding", "stopped", "fault"), timeout)
         path = c.stop_recording()
         assert end is not None, self.logs()
-        raise_if_starved(end)
+        raise_if_starved(end, c, self.sim_before)
         return end, to_plane(path, ORIGIN)
 
     def stop(self) -> None:
@@ -81,16 +90,85 @@ def nominal_path(model_dir, start, goal):
 
 
 class LoadStall(AssertionError):
-    """The simulator process was starved of CPU for 50 ms and the controller stopped, as it must.
+    """A stop on a stale arm state for which the simulator itself reports that it was starved.
 
-    On a 2-core machine shared with other work this happens now and then; the safety behaviour
-    itself is tested by the killed-simulator test. Tests that are about something else rerun.
+    On a 2-core machine shared with other work the simulator is now and then not scheduled for 50 ms
+    and the controller stops, as it must; the safety behaviour itself is tested by the
+    killed-simulator and freshness tests, which are never rerun. Only :data:`RERUN_ON_STALL` tests
+    rerun on it, and only with the simulator's evidence (:func:`starvation_evidence`).
     """
 
 
-def raise_if_starved(end: dict) -> None:
-    if end["state"] == "stopped" and "stale" in (end.get("reason") or ""):
-        raise LoadStall(end["reason"])
+class StallEvidence(UserWarning):
+    """The evidence behind a :class:`LoadStall`, shown in pytest's warnings summary."""
 
 
+# The simulator's evidence of starvation, between the sim/status before a motion and the first one
+# after its stop (each published at 1 Hz, so the window is the motion widened by up to 1 s each
+# side): a resynchronisation of its physics loop (``overruns``: more than 50 steps, 50 ms, behind) or
+# a gap of more than 25 ms between two of its measured_cp publishes (``publish_gaps``,
+# wary.sim.diagnostics.PUBLISH_GAP: half the controller's 50 ms budget). One of either is enough.
+STARVED_OVERRUNS = 1
+STARVED_GAPS = 1
+
+
+def starvation_evidence(before: dict | None, after: dict | None) -> str | None:
+    """What two ``PSM1/sim/status`` documents say about the simulator being starved between them.
+
+    A sentence naming the counters that moved, or None when neither did (or a document is
+    missing: no evidence is no evidence).
+    """
+    if not before or not after:
+        return None
+    overruns = after["overruns"] - before["overruns"]
+    gaps = after["publish_gaps"] - before["publish_gaps"]
+    if overruns < STARVED_OVERRUNS and gaps < STARVED_GAPS:
+        return None
+    return (f"sim/status overruns +{overruns}, measured_cp publish gaps over 25 ms +{gaps} "
+            f"(largest in the last second {after['publish_gap_ms_max']:.1f} ms) "
+            f"between wall_time {before['wall_time']:.1f} and {after['wall_time']:.1f} s")
+
+
+def stale_stop(end: dict) -> bool:
+    """The motion ended stopped on a stale arm state."""
+    return end["state"] == "stopped" and "stale" in (end.get("reason") or "")
+
+
+def raise_if_starved(end: dict, client, before: dict | None) -> None:
+    """After a motion's end ``end``: a stale-state stop raises :class:`LoadStall` if the simulator
+    reports it was starved since ``before`` (its sim/status at the motion's start), else fails.
+
+    The evidence (or its absence) is in the message, and a LoadStall is also a
+    :class:`StallEvidence` warning, so that every rerun shows in the test output with its evidence.
+    """
+    if not stale_stop(end):
+        return
+    after = client.fresh_sim_status(2.5)
+    evidence = starvation_evidence(before, after)
+    if evidence is None:
+        raise AssertionError(f"stopped on a stale arm state ({end['reason']}) without the simulator's evidence "
+                             f"of starvation: sim/status before {_counters(before)}, after {_counters(after)}")
+    message = f"{end['reason']}; the simulator was starved: {evidence}"
+    # pytest's capture takes the attempt's output with it when it is rerun; its warnings summary
+    # keeps every attempt's warnings, so the evidence of each rerun is in the test output
+    warnings.warn(StallEvidence(f"LoadStall (rerun if the test is marked RERUN_ON_STALL): {message}"), stacklevel=2)
+    raise LoadStall(message)
+
+
+def _counters(doc: dict | None) -> str:
+    if not doc:
+        return "none"
+    return f"overruns {doc['overruns']}, publish_gaps {doc['publish_gaps']}, wall_time {doc['wall_time']:.1f} s"
+
+
+# Only for tests whose subject is not staleness, freshness, clock jumps or delays; a test marked
+# with it sets up its own state (a rerun gets no fresh module fixture).
 RERUN_ON_STALL = pytest.mark.flaky(reruns=2, only_rerun=["LoadStall"])
+
+# For tests whose subject is staleness, freshness, clock jumps or delays: a stop there is the
+# subject, so it is never rerun, whatever the simulator says (tests/test_rerun_rule.py checks that
+# every such test carries it and none of them RERUN_ON_STALL).
+def NEVER_RERUN(test):
+    """Mark ``test`` as one whose subject a stale stop may be (an attribute, not a pytest marker)."""
+    test.never_rerun = True
+    return test
