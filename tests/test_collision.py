@@ -54,7 +54,10 @@ def test_horizon_check_matches_all_pairs(obstacles, P, margins):
     world = CollisionWorld(obstacles, np.array(margins[: len(obstacles)]), tool, dim=3)
     result = world.check(P)
     clear = brute_force(world, P, tool)
-    np.testing.assert_allclose(result.min_clearance, clear.min(), atol=1e-7)
+    if clear.min() <= world.clearance_range:
+        np.testing.assert_allclose(result.min_clearance, clear.min(), atol=1e-7)
+    else:  # beyond the broad phase's range only "that far at least" is said
+        assert result.min_clearance > world.clearance_range
     hit = np.flatnonzero((clear <= 0).any(axis=1))
     if hit.size:
         assert result.first_collision == hit[0]
@@ -117,3 +120,26 @@ def test_bounds_are_below_fcl_and_tight_for_primitives(obstacle, P):
             if exact > 0:  # (in contact both are clipped at minus the margin)
                 # FCL's GJK for capsule-box is good to ~0.1 mm (an axis-flipped capsule can read 55 um far)
                 assert exact - lb[part, k, 0] < 1e-4
+
+
+
+def test_the_broad_phase_bounds_only_near_obstacles_and_still_finds_the_contact():
+    rng = np.random.default_rng(5)
+    centres = np.column_stack([rng.uniform(0.2, 1.4, 300), rng.uniform(-0.6, 0.6, 300), np.full(300, -0.1)])
+    far = [Shape("sphere", c, [0.01, 0, 0]) for c in centres]
+    near = Shape("box", [0.02, 0.0, -0.1], [0.005, 0.005, 0.005])
+    P = np.column_stack([np.linspace(-0.05, 0.05, 31), np.zeros(31), np.full(31, -0.1)])
+    for dim, tool in ((3, ToolModel()), (2, ToolModel(shaft=False))):
+        shapes = [*far[:150], near, *far[150:]]
+        Pd = P if dim == 3 else P[:, :2]
+        if dim == 2:
+            shapes = [Shape(s.kind, np.append(s.centre[:2], 0.0), s.dims) for s in shapes]
+        world = CollisionWorld(shapes, np.full(301, 0.002), tool, dim)
+        found = world.near(np.column_stack([Pd, np.zeros(31)]) if dim == 2 else Pd)
+        assert 150 in found and found.shape[0] < 20  # the near box and a few, not 301
+        hit = world.check(Pd)
+        assert hit.collides and hit.collision_obstacle == 150
+        alone = CollisionWorld([shapes[150]], np.full(1, 0.002), tool, dim).check(Pd)
+        assert (hit.first_collision, hit.min_clearance) == (alone.first_collision, alone.min_clearance)
+        world.move(150, np.array([0.02, 0.5, -0.1 if dim == 3 else 0.0]))  # out of the way: the tree follows
+        assert not world.check(Pd).collides

@@ -192,28 +192,33 @@ class SceneBuilder:
         """The scene of no message yet."""
         return self.build(DetectionTable.of(()), PerceptionHint(), 0)
 
-    def rows(self, table: DetectionTable) -> tuple[np.ndarray, np.ndarray, list[_ClassInfo], np.ndarray]:
-        """(positions (n, d) m, sizes (n, 3) m with 0 for none, class infos, keep-out radii (n,) m)."""
+    def rows(self, table: DetectionTable) -> tuple:
+        """(positions (n, d) m, sizes (n, 3) m with 0 for none, class infos (n), keep-out radii (n,) m, each
+        row's index (n,) into the distinct labels' infos, those infos)."""
         n = len(table)
         P = np.asarray(table.position, float).reshape(n, 3)
         pos = P if self.dim == 3 else P[:, :2] - self.frame.plane_origin[:2]
         sizes = np.asarray(table.size, float).reshape(n, 3)
-        infos = [self._info(lab) for lab in table.labels]
+        # per distinct label, not per detection: a detector repeats a few labels many times
+        index: dict[str, int] = {}
+        inv = np.fromiter((index.setdefault(lab, len(index)) for lab in table.labels), np.int64, n)
+        distinct = [self._info(lab) for lab in index]
+        infos = [distinct[i] for i in inv.tolist()]
         has = np.all(sizes > 0, axis=1)
-        body = np.array([i.body for i in infos], float)
-        sized = np.array([i.sized for i in infos], bool) & has
+        body = np.array([i.body for i in distinct], float)[inv]
+        sized = np.array([i.sized for i in distinct], bool)[inv] & has
         body[sized] = 0.5 * np.linalg.norm(sizes[sized], axis=1)
-        keepout = body + np.array([i.keepout for i in infos], float)
-        return pos, np.where(has[:, None], sizes, 0.0), infos, keepout
+        keepout = body + np.array([i.keepout for i in distinct], float)[inv]
+        return pos, np.where(has[:, None], sizes, 0.0), infos, keepout, inv, distinct
 
     def build(self, table: DetectionTable, hint: PerceptionHint, version: int) -> ObstacleScene:
         """The scene of ``table`` around ``hint`` (see the module doc); ``version`` numbers it."""
         t0 = time.perf_counter()
         d, n = self.dim, len(table)
-        pos, sizes, infos, keepout = self.rows(table)
-        influence = np.array([i.influence for i in infos], float)
-        checked_class = np.array([i.checked for i in infos], bool)
-        keys = [k or f"{lab}#{i}" for i, (k, lab) in enumerate(zip(table.ids, table.labels, strict=True))]
+        pos, sizes, infos, keepout, inv, distinct = self.rows(table)
+        influence = np.array([i.influence for i in distinct], float)[inv]
+        checked_class = np.array([i.checked for i in distinct], bool)[inv]
+        ids, labels = table.ids, table.labels
         tool = None if hint.tool is None else np.asarray(hint.tool, float)
         if tool is None:
             check = cand = np.zeros(n, bool)
@@ -242,7 +247,7 @@ class SceneBuilder:
             world = CollisionWorld(shapes, np.array([infos[i].entry.spec.safety_margin for i in tracked], float),
                                    self.tool, d, checked=checked_class[tracked])
         scene = ObstacleScene(
-            version, tuple(keys[i] for i in tracked), tuple(table.labels[i] for i in tracked),
+            version, tuple(ids[i] or f"{labels[i]}#{i}" for i in tracked), tuple(labels[i] for i in tracked),
             tuple(infos[i].entry.name for i in tracked), pos[tracked].reshape(-1, d),
             tuple(o.size for o in obstacles), world, solver, rows, _static_set(solver),
             None if tool is None else tool.copy(), pos, tuple(table.labels), sizes, keepout + influence,
