@@ -13,10 +13,16 @@ The phases (``--phases``, default all):
 * ``far``: N = 0, 10, 30, 100, 300, 1000 detections at 10 Hz and at 30 Hz, every one at least 30 cm
   outside the model's workspace box (``tests.support.clutter.far_detections``; labels cat, chair,
   marker and three unknown ones): irrelevant to any motion. N = 0 at each rate is the baseline;
-* ``near``: markers beside the nominal path, 3.5-5 cm from it, within the reach of their class, so
-  that the solver and the safety check do work: 16 near (all in the solver at the default
-  ``--max-obstacles 16``), 16 near among 300 far at 10 Hz, and 48 near among 300 far (16 in the
-  solver, 48 in the check).
+* ``near``: chairs (a learned class: a compiled Gaussian on the centre) beside the nominal path,
+  3.5-5 cm from it, within the reach of their class, so that the solver and the safety check do
+  work: 16 near (all in the solver at the default ``--max-obstacles 16``), 16 near among 300 far at
+  10 Hz, and 48 near among 300 far (16 in the solver, 48 in the check);
+* ``tick``: the tick's own compute in this process, without the wire (the controller and an ideal
+  arm on a simulated clock, ``tests.support.control_loop.Loop``, with the node's threaded planner
+  and perception worker): 16 near chairs among 300 far, and 16 near markers (a ``surface``
+  feature, whose terms are linearised at the plan every tick), start to goal; p50/p99/max of
+  ``Controller.tick`` over the streaming ticks, in wall time (``compute_*``) and in the loop
+  thread's CPU time (``cpu_*``: without the time other processes or the GIL's other holders took).
 
 Per phase: ``rate_hz`` (``servo_cp`` per second of streaming), ``latency_p50_ms``/``latency_p99_ms``
 (``measured_cp`` arrival -> ``servo_cp``), ``gap_p99_ms``, ``deadline_misses``, ``compute_p50_ms``/
@@ -29,7 +35,7 @@ rate measured in the same run: rate, gap p99 difference (ms), latency p99 ratio.
 
 Opt out with ``WARY_SKIP_CLUTTER_BENCH=1``: it then prints ``{"skipped": ...}``.
 
-    python bench/clutter.py [--seconds 20] [--phases far,near] [--far 0,300] [--rates 10] [--cache-dir DIR]
+    python bench/clutter.py [--seconds 20] [--phases far,near,tick] [--far 0,300] [--rates 10] [--cache-dir DIR]
 """
 
 from __future__ import annotations
@@ -61,6 +67,8 @@ KEY = "bench/clutter"
 FAR_COUNTS = (0, 10, 30, 100, 300, 1000)
 RATES = (10.0, 30.0)
 NEAR_PHASES = ((16, 0), (16, 300), (48, 300))  # (near, far), at 10 Hz
+NEAR_LABEL = "chair"
+TICK_PHASES = (("chair", 16, 300), ("marker", 16, 0))  # (label, near, far)
 
 
 def scene_ends() -> tuple[np.ndarray, np.ndarray]:
@@ -149,6 +157,52 @@ def run_phase(model_dir: Path, far: list, near: list, rate: float, seconds: floa
     }
 
 
+def tick_phase(model_dir: Path, label: str, n_near: int, n_far: int, rng: np.random.Generator) -> dict:
+    """The controller's tick timed in this process (see the module doc), from the scene's start to its goal."""
+    from wary.controller.service.control import Controller
+    from wary.controller.service.planner import ThreadPlanner
+
+    from tests.support.control_loop import ORIGIN, Loop
+
+    start, goal = scene_ends()
+    loop = Loop(model_dir, start)
+    planner = ThreadPlanner(loop.model.skill)
+    loop.ctl = Controller(loop.model, loop.catalogue, loop.ctl.settings, planner=planner)
+    loop.ctl.warm_up()  # as the node does before its first tick
+    lim = loop.model.settings.limits
+    path = nominal(loop.model, start, goal)
+    loop.set_detections([*far_detections(lim.lower, lim.upper, n_far, rng, plane_origin=ORIGIN),
+                         *near_detections(path, n_near, plane_origin=ORIGIN, label=label)])
+    times: list[float] = []
+    cpu: list[float] = []
+    tick = loop.ctl.tick
+
+    def timed(inp, now):
+        t, c = time.perf_counter(), time.thread_time()
+        out = tick(inp, now)
+        if out is not None:
+            times.append(time.perf_counter() - t)
+            cpu.append(time.thread_time() - c)
+        return out
+
+    loop.ctl.tick = timed
+    try:
+        loop.run(0.05)  # the perception worker's first scene
+        loop.send_goal(goal)
+        loop.run(15.0, loop.until_state("holding", "stopped", "fault"))
+    finally:
+        planner.close()
+    t, c = 1000 * np.array(times), 1000 * np.array(cpu)
+    summary = loop.ctl.tracker.summary()
+    return {"label": label, "near": n_near, "far": n_far, "ticks": int(t.size), "state": loop.ctl.state.value,
+            "reason": loop.ctl.reason, "compute_p50_ms": round(float(np.median(t)), 3),
+            "compute_p99_ms": round(float(np.percentile(t, 99)), 3), "compute_max_ms": round(float(t.max()), 3),
+            "cpu_p50_ms": round(float(np.median(c)), 3), "cpu_p99_ms": round(float(np.percentile(c, 99)), 3),
+            "period_ms": 1000 * loop.ctl.settings.period, "in_solver": summary["in_solver"],
+            "in_check": summary["in_check"], "static_terms": loop.ctl.tracker.static,
+            "loadavg_1min": round(os.getloadavg()[0], 2)}
+
+
 def compare(phase: dict, base: dict) -> dict:
     """A far phase against the N = 0 phase at the same rate."""
     return {
@@ -162,7 +216,7 @@ def compare(phase: dict, base: dict) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="how long to keep the controller moving, per phase")
-    ap.add_argument("--phases", default="far,near", help="far, near or both (comma-separated)")
+    ap.add_argument("--phases", default="far,near,tick", help="far, near, tick (comma-separated)")
     ap.add_argument("--far", default=",".join(map(str, FAR_COUNTS)), help="far counts of the far phases")
     ap.add_argument("--rates", default=",".join(f"{r:g}" for r in RATES), help="publication rates of the far phases")
     ap.add_argument("--cache-dir", type=Path, help="model cache root (default: the user cache dir)")
@@ -180,7 +234,7 @@ def main() -> int:
     far_all = far_detections(lim.lower, lim.upper, max(FAR_COUNTS), rng, plane_origin=DEMO_PLANE_ORIGIN)
     phases = [p.strip() for p in args.phases.split(",") if p.strip()]
     extra = tuple(args.run_arg)
-    out: dict = {"far": [], "near": [], "compare": {}}
+    out: dict = {"far": [], "near": [], "tick": [], "compare": {}}
     t0 = time.monotonic()
     if "far" in phases:
         counts = [int(v) for v in args.far.split(",")]
@@ -197,10 +251,14 @@ def main() -> int:
                                              if p["rate_hz_published"] == rate and p["far"] > 0}
     if "near" in phases:
         for n_near, n_far in NEAR_PHASES:
-            near = near_detections(path, n_near, plane_origin=DEMO_PLANE_ORIGIN)
+            near = near_detections(path, n_near, plane_origin=DEMO_PLANE_ORIGIN, label=NEAR_LABEL)
             out["near"].append(run_phase(model_dir, far_all[:n_far], near, 10.0, args.seconds, extra))
             print(json.dumps({"progress": {k: out["near"][-1][k] for k in (
                 "near", "far", "rate_hz", "compute_p99_ms", "all_reached")}}), file=sys.stderr)
+    if "tick" in phases:
+        for label, n_near, n_far in TICK_PHASES:
+            out["tick"].append(tick_phase(model_dir, label, n_near, n_far, np.random.default_rng(3)))
+            print(json.dumps({"progress": out["tick"][-1]}), file=sys.stderr)
     out.update({"seconds_per_phase": args.seconds, "wary_run_args": list(extra), "cpus": os.cpu_count(),
                 "wall_s": round(time.monotonic() - t0, 1)})
     print(json.dumps(out))
