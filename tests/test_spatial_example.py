@@ -6,10 +6,15 @@ examples are (tests/test_examples.py): the RMS distance after arc-length resampl
 steering-angle coupling on the same DMP, (gamma, beta) grid-tuned per class on the same training
 demonstrations; the clearance kept from each obstacle against the demonstrated one.
 
-Measured on the development machine (README, "The shipped examples"): path error 0.20x (cat), 0.38x
-(vase), 0.24x (cat + vase), 0.20x (new goal) of the baseline's; 0.24x over the four scenes together.
-The vase alone stays above 0.35x: its response is a small swerve (about 2 cm), which the baseline
-follows within 6 mm, while the demonstrator's own trial-to-trial noise is about 1.5 mm.
+Two references: the held-out demonstration (one noisy trial of the demonstrator: tremor, endpoint and
+6 % clearance jitter) and the demonstrator's intended answer, the noise-free path of
+``wary.sim.demonstrator.Demonstrator.path`` for the same scene (what a person means to do; the
+held-out trial lies 1.1-1.8 mm from it). Measured on the development machine against the trial:
+0.20x (cat), 0.38x (vase), 0.24x (cat + vase), 0.20x (new goal) of the baseline's, 0.24x over the
+four scenes together; against the intended answer 0.16x, 0.21x, 0.17x, 0.19x. The vase's figure
+against the trial is the noise floor's: its response is a small swerve (about 2 cm) that the
+baseline follows within 5-6 mm, and our plan is 1.0 mm from the intended path but 2.2 mm from a
+trial that itself lies 1.5 mm from it.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from wary.controller.formats.scene import load_scene
 from wary.controller.model.files import read_model
 from wary.controller.planning.plan import catalogue_for, plan
 from wary.controller.skill import grid_tune, rms_distance, rollout_steering
+from wary.sim.demonstrator import Demonstrator, spatial_board, spatial_responses
 
 from tests.support.paths import SPATIAL
 
@@ -29,12 +35,14 @@ HELDOUT = sorted(p.stem for p in (SPATIAL / "heldout" / "scenes").glob("*.yaml")
 
 @pytest.fixture(scope="module")
 def results(spatial_model_dir):
-    """Per held-out scene: (our RMS, the baseline's RMS, planned clearances, demonstrated clearances, goal error)."""
+    """Per held-out scene: (our RMS, the baseline's RMS, planned clearances, demonstrated clearances, goal error,
+    our RMS and the baseline's against the demonstrator's intended path)."""
     model = read_model(spatial_model_dir)
     demos = [d for d in load_demo_dir(SPATIAL / "demos") if not d.is_nominal]
     data = [(d.t - d.t[0], d.x, np.array([o.position for o in d.obstacles])) for d in demos]
     tuned = grid_tune(model.skill, data, [[o.class_name for o in d.obstacles] for d in demos])
     catalogue = catalogue_for(spatial_model_dir)
+    person = Demonstrator(spatial_board(), spatial_responses())  # path() draws no noise: the seed is unused
     out = {}
     for name in HELDOUT:
         scene = load_scene(SPATIAL / "heldout" / "scenes" / f"{name}.yaml")
@@ -45,8 +53,12 @@ def results(spatial_model_dir):
                                     obstacles, [tuned[o.class_name].gamma for o in scene.obstacles],
                                     [tuned[o.class_name].beta for o in scene.obstacles])
         demonstrated = np.array([np.min(np.linalg.norm(demo.x - o, axis=1)) for o in obstacles])
+        moved = np.linalg.norm(np.array(scene.goal) - person.board.goal) > 1e-9
+        intended = person.path([(o.class_name, np.array(o.position)) for o in scene.obstacles],
+                               np.array(scene.goal) if moved else None)
         out[name] = (rms_distance(result.trajectory.p, demo.x), rms_distance(baseline.x, demo.x), result.clearances,
-                     demonstrated, float(np.linalg.norm(result.trajectory.p[-1] - np.array(scene.goal))))
+                     demonstrated, float(np.linalg.norm(result.trajectory.p[-1] - np.array(scene.goal))),
+                     rms_distance(result.trajectory.p, intended), rms_distance(baseline.x, intended))
     return out
 
 
@@ -66,13 +78,18 @@ def test_heldout_scenes_cover_the_cases():
 
 @pytest.mark.parametrize("name", HELDOUT)
 def test_heldout_3d_scene(results, name):
-    ours, theirs, planned, demonstrated, goal_error = results[name]
-    assert ours <= 0.40 * theirs, (ours, theirs)
-    assert np.all(np.abs(planned - demonstrated) <= 0.2 * demonstrated), (planned, demonstrated)
+    ours, theirs, planned, demonstrated, goal_error, ours_intended, theirs_intended = results[name]
+    # README "In 3-D": ratios 0.20-0.38 per scene, clearances within 4.4 %; bounds just outside them
+    assert ours <= 0.40 * theirs, (ours, theirs)  # the vase's 0.38 is the trial's noise (module docstring)
+    assert ours_intended <= 0.25 * theirs_intended, (ours_intended, theirs_intended)  # 0.16-0.21
+    assert np.all(np.abs(planned - demonstrated) <= 0.08 * demonstrated), (planned, demonstrated)
     assert goal_error <= 0.002
+    print(f"{name}: ratio {ours / theirs:.3f} (intended {ours_intended / theirs_intended:.3f}), "
+          f"clearances {np.round(1000 * planned, 1)} / "
+          f"{np.round(1000 * demonstrated, 1)} mm, goal error {1000 * goal_error:.3f} mm")
 
 
 def test_heldout_3d_scenes_together_beat_the_steering_baseline_threefold(results):
     ours = sum(r[0] for r in results.values())
     theirs = sum(r[1] for r in results.values())
-    assert ours <= 0.35 * theirs, {k: round(v[0] / v[1], 3) for k, v in results.items()}
+    assert ours <= 0.30 * theirs, {k: round(v[0] / v[1], 3) for k, v in results.items()}  # README: 0.24
