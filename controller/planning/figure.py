@@ -14,11 +14,35 @@ import numpy as np
 from wary.controller.planning.field import reward_field
 
 
-def plot_scene(out: str | Path, *, nominal: np.ndarray, Q: np.ndarray, terms,
-               obstacles: Sequence[tuple[str, np.ndarray]], planned: np.ndarray | None = None,
-               demos: Sequence[np.ndarray] = (), walls: Sequence[np.ndarray] = (), title: str = "",
-               extra: Sequence[tuple[str, np.ndarray]] = ()) -> Path:
-    """Draw the reward field, walls, demonstrations (green), the nominal (thick green), the plan (black dashed)."""
+def plot_scene(out: str | Path, **scene) -> Path:
+    """Write :func:`scene_figure`'s figure of ``scene`` to the PNG ``out`` (atomically); returns its path."""
+    import matplotlib.pyplot as plt
+
+    fig = scene_figure(**scene)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp.png")
+    fig.savefig(tmp, dpi=DPI)
+    plt.close(fig)
+    tmp.replace(out)
+    return out
+
+
+DPI = 110
+
+
+def scene_figure(*, nominal: np.ndarray, Q: np.ndarray, terms, obstacles: Sequence[tuple[str, np.ndarray]],
+                 planned: np.ndarray | None = None, demos: Sequence[np.ndarray] = (),
+                 walls: Sequence[np.ndarray] = (), title: str = "", extra: Sequence[tuple[str, np.ndarray]] = ()):
+    """The reward field, walls, demonstrations (light green), the nominal (thick green), the plan (black
+    dashed) and each obstacle (a white dot with its name) as a matplotlib Figure (Agg), its one axes in data
+    units (m).
+
+    Parameters
+    ----------
+    nominal: (K+1, d) m. Q: (d, d) tracking weight. terms: :func:`~.field.reward_field`'s. obstacles:
+    (name, position (d,) m). planned, demos, walls, extra's paths: (n, >= 2) m, drawn in x-y.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -60,10 +84,5 @@ def plot_scene(out: str | Path, *, nominal: np.ndarray, Q: np.ndarray, terms,
     ax.set_title(title)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(out)
-    return out
+    fig.set_dpi(DPI)
+    return fig
