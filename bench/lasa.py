@@ -5,6 +5,8 @@ training set and the held-out one gives the start, goal, duration and sample tim
 
 - ``ours``: NLPCA principal curve of the training demos -> our DMP (similarity goal scaling);
 - ``tam_dmp`` (ablation): time-aligned mean of the training demos -> our DMP;
+- ``dsgmr``: the same NLPCA principal curve -> our DS-GMR (``wary learn --skill dsgmr``: a GMM over
+  phase and attractor, 12 components, tracked by a spring-damper; the same similarity for the goal);
 - ``peer``: ``movement_primitives.dmp.DMP`` (0.9.1) imitating the same time-aligned mean, with as
   many weights per dimension as our DMP has basis functions and its other settings at their
   defaults (alpha_y 25, beta_y 6.25, no smooth scaling, RK4), re-timed to the held-out duration and
@@ -32,10 +34,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 from wary.controller.skill.dmp import DMP
+from wary.controller.skill.dsgmr import DSGMR
 from wary.controller.skill.metrics import discrete_frechet, dtw_distance
 from wary.controller.skill.nlpca import principal_curve, time_aligned_mean
 
-METHODS = ("ours", "tam_dmp", "peer")
+METHODS = ("ours", "tam_dmp", "dsgmr", "peer")
 SUBSAMPLE = 4
 
 
@@ -65,7 +68,7 @@ def peer_rollout(curve, start, goal, duration, t_eval, n_weights):
     return np.column_stack([np.interp(t_eval, t, y[:, j]) for j in range(2)])
 
 
-def ours_rollout(dmp: DMP, start, goal, duration, t_eval):
+def ours_rollout(dmp: DMP | DSGMR, start, goal, duration, t_eval):
     dt = float(t_eval[1] - t_eval[0])
     r = dmp.rollout(start, goal, duration, dt)
     return np.column_stack([np.interp(t_eval, r.t, r.x[:, j]) for j in range(2)])
@@ -104,6 +107,7 @@ def run(args) -> dict:
                 "ours": ours_rollout(DMP.fit(pc.t, pc.x, **fit), start, goal, duration, t_ref),
                 "tam_dmp": ours_rollout(DMP.fit(tam.t, tam.x, **fit), start, goal, duration,
                                         t_ref),
+                "dsgmr": ours_rollout(DSGMR.fit(pc.t, pc.x), start, goal, duration, t_ref),
                 "peer": peer_rollout(tam, start, goal, duration, t_ref, args.n_basis),
             }
             for m in METHODS:
@@ -136,6 +140,8 @@ def run(args) -> dict:
         "mean": mean,
         "rmse_ratio": mean["ours"]["rmse"] / mean["peer"]["rmse"],
         "rmse_ratio_tam_dmp": mean["tam_dmp"]["rmse"] / mean["peer"]["rmse"],
+        "rmse_ratio_dsgmr": mean["dsgmr"]["rmse"] / mean["peer"]["rmse"],
+        "rmse_ratio_dsgmr_to_dmp": mean["dsgmr"]["rmse"] / mean["ours"]["rmse"],
         "ours_max_goal_error_mm": end_err,
         "per_shape": per_shape,
         "elapsed_s": time.perf_counter() - t0,

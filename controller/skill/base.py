@@ -124,6 +124,8 @@ def track(
     duration: float,
     dt: float,
     v0: object | None = None,
+    *,
+    end_at_rest: bool = False,
 ) -> Rollout:
     """Roll out ``model``'s spring-damper from ``start`` towards its attractor; see ``SkillModel``.
 
@@ -131,6 +133,13 @@ def track(
     ----------
     start, goal: (d,) m.  duration: s (timed to round(duration/dt)*dt).  dt: s.
     v0: (d,) initial velocity, m/s; default at rest.
+    end_at_rest: add to the attractor the combination of two terms of the phase p (``p^3 (1-p)`` and
+        ``p^3 (1-p)^2``: zero at both ends, flat at the start; the first with a slope at the end, the
+        second without, so that the pair stays well conditioned however stiff the spring-damper is) that
+        makes the tracked motion end exactly at ``goal`` and at rest.
+        An attractor that arrives at the goal only at the end leaves the spring-damper lagging behind it
+        (DS-GMR: about 1.4 mm short, still moving, on the shipped planar skill), and the controller,
+        whose cost after the nominal is tracking of its last sample, would then stop that far short.
     """
     start, goal = check_endpoints(model, start, goal)
     vel0 = np.zeros(model.dim) if v0 is None else check_array("v0", v0, (model.dim,))
@@ -141,6 +150,15 @@ def track(
     u = model.attractor(start, goal, total, t_int)
     k, c = model.gains(total)
     x, v = integrate_linear(start, vel0, u, k, c, h)
+    if end_at_rest:
+        # the spring-damper is linear: the bumps' responses from rest superpose onto the motion
+        p = t_int / t_int[-1]
+        bumps = [p**3 * (1 - p), p**3 * (1 - p) ** 2]
+        resp = [integrate_linear(np.zeros(1), np.zeros(1), b[:, None], k, c, h) for b in bumps]
+        M = np.array([[r[0][-1, 0] for r in resp], [r[1][-1, 0] for r in resp]])
+        a = np.linalg.solve(M, np.stack([goal - x[-1], -v[-1]]))  # (2 terms, d)
+        x = x + sum(a[i][None, :] * resp[i][0] for i in range(2))
+        v = v + sum(a[i][None, :] * resp[i][1] for i in range(2))
     return Rollout(t=np.arange(k_out + 1) * dt, x=x[::sub].copy(), v=v[::sub].copy())
 
 

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 from wary.controller.base.checks import check_dim
 from wary.controller.base.errors import ArrayCheckError, InputError
-from wary.controller.skill.base import AttractorSkill, check_trajectory
+from wary.controller.skill.base import AttractorSkill, Rollout, check_trajectory, track
 from wary.controller.skill.dicts import check_keys, read_array, read_float
 from wary.controller.skill.frames import similarity_between
 
@@ -47,6 +47,20 @@ class DSGMR(AttractorSkill):
 
     kind: ClassVar[str] = "dsgmr"
 
+    def rollout(self, start: np.ndarray, goal: np.ndarray, duration: float, dt: float, *,
+                v0: np.ndarray | None = None) -> Rollout:
+        """Track the attractor from ``start`` to ``goal``, ending exactly at the goal and at rest.
+
+        Parameters
+        ----------
+        start, goal: (d,) m.  duration: s (timed to K*dt, K = round(duration/dt)).  dt: s.
+        v0: (d,) initial velocity, m/s (default at rest).
+
+        The spring-damper lags the regressed attractor, which reaches the goal only at the end; the
+        rollout corrects the attractor by two terms that vanish at both ends so that it ends at rest on the goal
+        (:func:`~wary.controller.skill.base.track`, ``end_at_rest``), as the DMP's does by itself.
+        """
+        return track(self, start, goal, duration, dt, v0, end_at_rest=True)
 
 
     @classmethod
