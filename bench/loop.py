@@ -29,9 +29,14 @@ the three in turn, to spread the machine's other load over them):
 the smallest value of each figure over the rounds of a phase: how much two runs of the same thing
 differ on this machine, the noise the ratios between phases are to be read against.
 
+**``--load``** runs the loop twice with a CPU burner (a process spinning on the last core, the
+second of this machine's two, ``sched_setaffinity``) for the whole run: at normal priority and with
+``wary run --realtime`` (new processes each time), and prints each under ``phases`` with the
+ratios realtime / normal: what real-time priority buys the loop when another program wants a core.
+
 Opt out (CI, a loaded machine) with ``WARY_SKIP_LOOP_BENCH=1``: it then prints ``{"skipped": ...}``.
 
-    python bench/loop.py [--seconds 60] [--cache-dir DIR] [--compare [--rounds N]]
+    python bench/loop.py [--seconds 60] [--cache-dir DIR] [--compare [--rounds N] | --load]
 """
 
 from __future__ import annotations
@@ -181,6 +186,30 @@ def run_phase(model_dir: Path, seconds: float, *, realtime: bool = False, plan: 
     return out
 
 
+def _burn() -> None:
+    """Spin forever on the last CPU (the ``--load`` burner's body)."""
+    cpus = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cpus[-1]})
+    x = 0
+    while True:
+        x = (x * 1103515245 + 12345) & 0xFFFFFFFF
+
+
+class Burner:
+    """A process spinning on the last core while the ``with`` block runs."""
+
+    def __enter__(self) -> Burner:
+        import multiprocessing
+
+        self.proc = multiprocessing.get_context("spawn").Process(target=_burn, daemon=True)
+        self.proc.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.proc.kill()
+        self.proc.join(5)
+
+
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of process ``pid`` so far, s (Linux /proc)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -213,12 +242,25 @@ def main() -> int:
     ap.add_argument("--realtime", action="store_true", help="run the controller with wary run --realtime")
     ap.add_argument("--compare", action="store_true", help="no plan, plan, and plan with wary view connected")
     ap.add_argument("--rounds", type=int, default=1, help="with --compare: how many times to run the three phases")
+    ap.add_argument("--load", action="store_true", help="with a CPU burner on the last core: normal and --realtime")
     args = ap.parse_args()
     if os.environ.get("WARY_SKIP_LOOP_BENCH"):
         print(json.dumps({"skipped": "WARY_SKIP_LOOP_BENCH is set"}))
         return 0
 
     model_dir, _ = cached_model(examples_root() / "demos", args.cache_dir)
+    if args.load:
+        phases = {}
+        load_start = os.getloadavg()[0]
+        for name, realtime in (("normal", False), ("realtime", True)):
+            with Burner():
+                phases[name] = run_phase(model_dir, args.seconds, realtime=realtime)
+        print(json.dumps({"load": "a process spinning on the last core during each phase", "phases": phases,
+                          "ratios_realtime_vs_normal": ratios(phases["realtime"], phases["normal"]),
+                          "seconds_per_phase": args.seconds, "cpus": os.cpu_count(),
+                          "load_average_1min_start": round(load_start, 2),
+                          "load_average_1min": round(os.getloadavg()[0], 2)}))
+        return 0
     if not args.compare:
         out = run_phase(model_dir, args.seconds, realtime=args.realtime)
         print(json.dumps({**out, "cpus": os.cpu_count()}))
