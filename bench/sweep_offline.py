@@ -103,6 +103,8 @@ def main(argv=None) -> int:
     ap.add_argument("--verbose", action="store_true", help="one line per trial on stderr")
     ap.add_argument("--plot", help="top view of the trials in --plot-trial, %%d is the trial number")
     ap.add_argument("--plot-trial", type=int, nargs="*", default=[0])
+    ap.add_argument("--only", type=int, nargs="*", metavar="K",
+                    help="run only these trials (the placements of the others are drawn, not run)")
     args = ap.parse_args(argv)
 
     from wary.controller.formats.demonstrations import load_demo_dir
@@ -125,8 +127,10 @@ def main(argv=None) -> int:
 
     results = []
     t0 = time.perf_counter()
-    for k in range(args.trials):
+    for k in range(max(args.only) + 1 if args.only else args.trials):
         pl = sample_placements(rng, objects, places, start=np.array(scene.start), jitter=args.jitter)
+        if args.only and k not in args.only:
+            continue
         report, state, reason, t, path, tracks = run_trial(model, catalogue, scene, pl)
         res = score(k, pl, report, lambda p: to_plane(p, origin), time_s=t, end_state=state, end_reason=reason,
                     tool_path=path)

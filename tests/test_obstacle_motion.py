@@ -185,3 +185,22 @@ def test_demo_problem_samples_the_motion_at_each_step_with_the_standoff():
     np.testing.assert_allclose(p.tracks[50, 0], [0.07, 0.005], atol=1e-9)
     np.testing.assert_allclose(p.tracks[-1, 0], [0.09, 0.005], atol=1e-9)
     np.testing.assert_allclose(p.positions[0], [0.05, 0.005], atol=1e-9)
+
+
+def test_a_replayed_sweep_in_the_simulator_records_the_crumb_it_pushes():
+    """The generator's recorder (real PyBullet, the sweep's brush and crumb): a crumb in the brush's way is pushed
+    along, sampled at 10 Hz from where it was placed; one beside the stroke stays put."""
+    from wary.controller.formats.scene import load_scene
+    from wary.controller.tasks.sweep.sim.replay import record_object_motion
+
+    from tests.support.paths import ROOT
+
+    scene = load_scene(ROOT / "examples" / "sweep" / "scene.yaml")
+    t = np.linspace(0.0, 1.0, 101)
+    s = t * t * (3 - 2 * t)
+    x = np.column_stack([0.05 * s, np.zeros_like(s)])
+    ahead, beside = record_object_motion(scene, [("crumb", [0.03, 0.0]), ("crumb", [0.03, 0.04])], t, x, after=0.2)
+    assert ahead.shape[1] == 3 and np.allclose(np.diff(ahead[:, 0]), 0.1, atol=0.003)
+    np.testing.assert_allclose(ahead[0, 1:], [0.03, 0.0], atol=0.002)
+    assert ahead[-1, 1] > 0.05  # pushed ahead of the brush's face, past where the tip stopped
+    assert np.max(np.abs(beside[:, 1:] - [0.03, 0.04])) < 0.002
