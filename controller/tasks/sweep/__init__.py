@@ -12,6 +12,7 @@ Everything the task adds lives here; generic code finds its parts through regist
 * :mod:`.trials`        placements near the demonstrated ones, scoring, the summary (pure);
 * :mod:`.client`        the orchestrator's Zenoh peer (the controller client plus the sweep keys);
 * :mod:`.runner`        learn, start the simulator and the controller, run the trials;
+* :mod:`.pool`          the trials shared among ``--jobs`` simulator + controller pairs;
 * :mod:`.figure`        the top view of one trial;
 * :mod:`.demonstrator`  the stroke and the responses of the demonstrations' demonstrator.
 """

@@ -5,8 +5,9 @@
    see :func:`wary.controller.learning.pipeline.response_signs`; a ``push`` term with the task's crumb
    class's standoff and catch, :mod:`.classes`).
 2. **Start** ``wary sim`` with the sweep scene (brush, pan, loose crumb and vase) and ``wary run``
-   with the model as processes, Zenoh peers on loopback, the same way ``wary demo`` does. One pair
-   serves every trial.
+   with the model as processes, Zenoh peers on loopback, the same way ``wary demo`` does: one pair,
+   or ``jobs`` pairs on their own ports that share the trials (:mod:`.pool`; the placements are drawn
+   in trial order first, so trial k is the same for any number of pairs).
 3. **Each trial**, as an operator would: lift the brush (``move_cp``) 5 cm above the start, ask the
    simulator to put the objects at new places near demonstrated ones (``<arm>/sim/place_objects``,
    :mod:`.trials`), lower the brush onto the table at the start, send the dust pan goal on

@@ -2,7 +2,8 @@
 
 * :mod:`.layout` the brush, the dust pan and the loose objects in ``PSM1_base`` (pure numpy);
 * :mod:`.rig`    their bodies and physics in the PyBullet world, the touch counters and the report;
-* :mod:`.node`   the simulator's ``<arm>/sim/objects`` and ``<arm>/sim/place_objects``.
+* :mod:`.node`   the simulator's ``<arm>/sim/objects`` and ``<arm>/sim/place_objects``;
+* :mod:`.replay` a demonstration's tool path played in that world, the objects' motion recorded.
 
 :data:`RIG` is the entry point ``sweep`` of the group ``wary.sim_rigs`` (pyproject.toml): wary.sim
 finds it by the scene section's name and never imports this package.
