@@ -178,7 +178,7 @@ def test_the_check_stops_for_a_near_obstacle_hidden_among_300_far_ones(planar_mo
     loop.run(3.0, lambda lp: lp.ctl.motion is not None and lp.ctl.motion.progress > 0.3)
     assert loop.ctl.state == State.MOVING
     before = loop.ctl.tracker.summary()
-    assert before["in_check"] == 0 and before["culled"] >= 290  # a few far cats' terms reach the horizon
+    assert (before["in_check"], before["in_solver"], before["culled"]) == (0, 0, 300)  # none reaches the plan
     tool = loop.path[-1]
     ahead = loop.frame.to_base(tool + np.array([0.012, 0.0]))
     loop.set_detections([*far[:200], codec.Detection("chair", ahead, np.zeros(3), id="in_the_way"), *far[200:]])
@@ -186,3 +186,20 @@ def test_the_check_stops_for_a_near_obstacle_hidden_among_300_far_ones(planar_mo
     assert "protective stop" in loop.ctl.reason and "'chair'" in loop.ctl.reason
     c = loop.ctl.tracker.summary()
     assert (c["read"], c["in_check"]) == (301, 1) and "in_the_way" in loop.ctl.tracker.keys
+
+
+def test_a_solver_term_must_reach_near_the_plan(planar_model_dir):
+    """Within the horizon's reach is not enough for the solver: the term must reach PLAN_SLACK of the plan."""
+    from wary.controller.service.perception import PLAN_SLACK
+
+    tr, _ = _tracker(planar_model_dir)
+    plan = np.column_stack([np.linspace(0.0, 0.1, 31), np.zeros(31)])
+    info = tr.builder._info("cat")
+    radius = info.body + info.keepout + info.influence  # what the cat's term reaches, m
+    dets = [codec.Detection("cat", np.asarray(ORIGIN) + np.array([0.0, -(radius + f * PLAN_SLACK), 0.0]), np.zeros(3),
+                            id=f"cat{k}") for k, f in enumerate((0.5, 1.5))]
+    tr.advance(_table(dets), PerceptionHint(tool=plan[0], plan=plan), None, False)
+    assert radius + 1.5 * PLAN_SLACK < tr.builder.reach + radius  # both within the horizon's reach
+    assert [tr.keys[r] for r in tr.scene.solver_rows] == ["cat0"]
+    c = tr.summary()  # both within reach of the check all the same
+    assert (c["in_solver"], c["in_check"], c["culled"]) == (1, 2, 0)

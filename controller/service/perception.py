@@ -22,7 +22,10 @@ centre of motion to the tip); it is a *solver candidate* when its term's reach (
 :data:`wary.controller.obstacles.terms.NEGLIGIBLE`, plus any standoff and catch) added to that keep-out
 comes that close. Of the candidates, the ``max_obstacles`` nearest by clearance along the plan (the
 stream's last plan, else the motion's nominal, else the tool) enter the solver; the rest are
-*culled*. Classes left out of the collision check (``collision_check: false``) are never checked.
+*culled*. A candidate must also reach within :data:`PLAN_SLACK` of the plan or the tool: the plan moves
+little between two scenes, and a term negligible wherever it could go would only cost solver time
+(this is the solver's choice; the check's culling is the certified one above). Classes left out of
+the collision check (``collision_check: false``) are never checked.
 The culling holds while the tool stays within :data:`SLACK` of the anchor: past :data:`REFRESH`
 the tracker asks the worker for a new scene, and past :data:`SLACK` while streaming it builds one
 itself (counted as ``inline_builds``: the worker has fallen behind).
@@ -48,7 +51,7 @@ import numpy as np
 from wary.controller.geometry.collision import CollisionWorld, HorizonCheck, ToolModel
 from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.obstacles.claims import GoalClaim, goal_claims
-from wary.controller.obstacles.culling import horizon_reach, nearest_by_clearance, within_reach
+from wary.controller.obstacles.culling import clearance_bounds, horizon_reach, nearest_by_clearance, within_reach
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle, influence_radius
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.reward import KIND_QUADRATIC
@@ -60,6 +63,7 @@ log = logging.getLogger("wary.service")
 
 SLACK = 0.05  # m: how far the tool may move from a scene's anchor before its culling no longer holds
 REFRESH = 0.025  # m: past this the tracker asks the worker for a scene around the new position
+PLAN_SLACK = 0.05  # m: a solver term must reach this close to the plan (see the module doc)
 STATUS_OBSTACLES = 32  # the status lists at most this many obstacles, nearest first
 MAX_OBSTACLES = 16  # the solver's default
 
@@ -226,6 +230,12 @@ class SceneBuilder:
             check = within_reach(pos, keepout, tool, self.reach, self.shaft) & checked_class
             cand = within_reach(pos, keepout + influence, tool, self.reach, self.shaft)
         plan = hint.plan if hint.plan is not None else (tool[None] if tool is not None else np.zeros((1, d)))
+        if tool is not None:
+            # the solver's terms matter only near the plan it refines: a term negligible everywhere within
+            # PLAN_SLACK of the plan (and the tool) is left out (quality, not safety: the check keeps its reach)
+            near_plan = np.vstack([plan, tool[None]])
+            c = np.flatnonzero(cand)
+            cand[c] = clearance_bounds(pos[c], keepout[c] + influence[c], near_plan) <= PLAN_SLACK
         idx = np.flatnonzero(cand)
         solver_idx = idx[nearest_by_clearance(pos[idx], keepout[idx], plan, self.max_obstacles)]
         tracked = np.union1d(np.flatnonzero(check), solver_idx)

@@ -28,7 +28,8 @@ pytestmark = pytest.mark.integration
 @RERUN_ON_STALL
 def test_300_far_detections_at_10_hz_cost_no_restart_and_a_near_one_among_them_stops(planar_model_dir):
     scene = load_scene(SCENES / "cat_chair.yaml")
-    start, goal = np.array(scene.start, float), np.array(scene.goal, float)
+    # the scene's start, and a goal inside the workspace (not at its edge: the arrival is not what is tested)
+    start, goal = np.array(scene.start, float), np.array([0.15, 0.10])
     lim = read_model(planar_model_dir).settings.limits
     far = far_detections(lim.lower, lim.upper, 300, np.random.default_rng(11), plane_origin=ORIGIN)
     rig = Rig(planar_model_dir)
