@@ -21,6 +21,10 @@ from wary.controller.model.types import ClassParams, ControllerSettings
 
 Progress = Callable[[str, int, int, float], None]
 
+# The default's coarse grid per class: weights x isotropic widths (m), geometric.
+GRID_WEIGHTS = np.geomspace(0.3, 300.0, 5)
+GRID_WIDTHS = np.geomspace(0.005, 0.08, 4)
+
 LOG_SIGMA_RANGE = (np.log(0.002), np.log(0.3))
 LOG_WEIGHT_RANGE = (np.log(1e-3), np.log(1e5))
 RHO_RANGE = (-3.0, 3.0)
@@ -198,8 +202,8 @@ def fit(problems: list[DemoProblem], settings: ControllerSettings, layout: Param
         for classes not gridded. restarts: how many of the best grid points LM starts from.
     """
     counter = _Counter()
-    grid_weights = np.geomspace(0.3, 300.0, 5) if grid_weights is None else grid_weights
-    grid_widths = np.geomspace(0.005, 0.08, 4) if grid_widths is None else grid_widths
+    grid_weights = GRID_WEIGHTS if grid_weights is None else grid_weights
+    grid_widths = GRID_WIDTHS if grid_widths is None else grid_widths
     fit_classes = layout.classes if fit_classes is None else fit_classes
     theta = np.zeros(layout.size) if theta_init is None else theta_init.copy()
     if layout.learn_q and theta_init is None:
