@@ -143,3 +143,78 @@ def radial_anchors(points: np.ndarray, signed: np.ndarray, centre: np.ndarray) -
     n = np.linalg.norm(v, axis=1, keepdims=True)
     u = np.where(n > 1e-12, v / np.maximum(n, 1e-300), np.array([1.0, 0.0, 0.0]))
     return points - np.abs(signed)[:, None] * u
+
+
+#: m: within this of the path's line through the object's centre, the object's own side decides which
+#: way a head-on tool goes round (:func:`tiebreak_anchors`)
+TIE_WIDTH = 0.002
+#: the tie-break acts only where the surface normal is within this angle of straight back along the path
+HEAD_ON_ANGLE = np.radians(25.0)
+
+
+def tiebreak_anchors(points: np.ndarray, nearest: np.ndarray, signed: np.ndarray, centre: np.ndarray,
+                     along: np.ndarray, side: np.ndarray) -> np.ndarray:
+    """Anchors (m, 3) of the ``surface`` feature with a tie-break by the path direction.
+
+    In front of a flat face met head-on, the surface normal points straight back along the path: a
+    repelling term then only pushes the tool back and the tracking term forward, and the tool
+    stalls against the face (a stable equilibrium), or punches through it once the tracking error
+    has grown enough. Here the feature keeps its length (the surface distance ``phi``, so the
+    term's value is unchanged) but its direction leans sideways by how head-on the face is met:
+    ``u = unit(n + h l)`` with ``n`` the outward normal, ``h`` rising from 0 where ``n`` is
+    :data:`HEAD_ON_ANGLE` off straight back along the path to 1 head-on (0 beside or behind the
+    object, where the feature is the plain surface feature) and ``l`` the unit lateral direction:
+    the tool's offset from the path's line through the object's centre, plus ``TIE_WIDTH * side``
+    so that a tool exactly on that line goes the object's way round ``side`` and the direction is
+    continuous everywhere but on one line (offset ``-TIE_WIDTH * side``). Inside the object the mirrored anchor stands.
+
+    Parameters
+    ----------
+    points: (m, 3) tool positions, m. nearest: (m, 3) nearest surface points, m. signed: (m,) signed
+        distances, m. centre: (3,) the object's centre, m. along: (3,) unit direction of the nominal
+        path where it passes the object. side: (3,) unit, perpendicular to ``along``: the way round
+        for a tool on the centre line.
+    """
+    base = anchors_from_nearest(points, nearest, signed)
+    f = points - nearest
+    dist = np.linalg.norm(f, axis=1)
+    ok = (signed > 0.0) & (dist > 1e-12)
+    if not np.any(ok):
+        return base
+    n = f[ok] / dist[ok, None]
+    cos0 = np.cos(HEAD_ON_ANGLE)
+    head_on = np.clip((-(n @ along) - cos0) / (1.0 - cos0), 0.0, 1.0)
+    v = points[ok] - centre
+    lateral = v - np.outer(v @ along, along) + TIE_WIDTH * side
+    ln = np.linalg.norm(lateral, axis=1, keepdims=True)
+    lat = np.where(ln > 1e-12, lateral / np.maximum(ln, 1e-300), 0.0)
+    u = n + head_on[:, None] * lat
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    out = base.copy()
+    out[ok] = points[ok] - signed[ok, None] * u
+    return out
+
+
+def way_round(shape: Shape, along: np.ndarray, toward: np.ndarray) -> np.ndarray:
+    """The unit direction (3,) perpendicular to ``along`` (3,) in which a head-on tool passes ``shape``.
+
+    The shortest way round: of the object's own axes, the one across the path (its projection
+    perpendicular to ``along`` at least half its length) on which the object is thinnest; a
+    sphere (or an object met along its only thin axis) takes ``toward`` (3,), the path frame's
+    axis across the path. Deterministic, so that every control step picks the same side.
+    """
+    a = np.asarray(along, float)
+    R = np.eye(3) if shape.rotation is None else shape.rotation
+    best, best_extent = None, np.inf
+    if shape.kind != "sphere":
+        half = shape.local_half_extents
+        for k in range(3):
+            axis = R[:, k] - (R[:, k] @ a) * a
+            if np.linalg.norm(axis) >= 0.5 and half[k] < best_extent - 1e-12:
+                best, best_extent = axis / np.linalg.norm(axis), half[k]
+    if best is None:
+        t = np.asarray(toward, float) - (np.asarray(toward, float) @ a) * a
+        best = t / np.linalg.norm(t) if np.linalg.norm(t) > 1e-12 else np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        best = best / np.linalg.norm(best)
+    return best
+

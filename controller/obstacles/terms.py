@@ -30,7 +30,13 @@ import numpy as np
 from wary.controller.base.checks import check_array, check_dim
 from wary.controller.base.errors import WaryError
 from wary.controller.geometry.collision import CollisionWorld, HorizonCheck, ToolModel
-from wary.controller.geometry.features import NearestPoints, anchors_from_nearest, radial_anchors
+from wary.controller.geometry.features import (
+    NearestPoints,
+    anchors_from_nearest,
+    radial_anchors,
+    tiebreak_anchors,
+    way_round,
+)
 from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.path_frame import path_frames, to_world
@@ -42,6 +48,8 @@ if TYPE_CHECKING:
 # Below this value (cost units) a Gaussian term is negligible: the influence radius where exact
 # mesh distances stop being worth an FCL query.
 NEGLIGIBLE = 1e-6
+# the share of a new linearisation in each build's shape-aware anchors, per model step (see _relaxed)
+ANCHOR_RELAX = 0.5
 
 
 class PluginOutputError(WaryError, ValueError):
@@ -166,6 +174,11 @@ class HorizonObstacles:
             [influence_radius(t.kind, t.weight, t.precision, t.margin) for t in self.terms], float
         )
         self.nearest = NearestPoints(self.shapes)
+        # the nominal's direction where it passes each object and the way round it (set by orient):
+        # the surface feature's tie-break for a face met head-on (features.tiebreak_anchors)
+        self.along = np.zeros((n, 3))
+        self.side = np.zeros((n, 3))
+        self._prev_anchors: np.ndarray | None = None  # the last build's anchors (H+1, n, d), for _relaxed
         margins = np.array([e.spec.safety_margin for e in self.entries], float)
         checked = np.array([e.spec.collision_check for e in self.entries], bool)
         self.world = CollisionWorld(self.shapes, margins, tool or ToolModel(), dim, checked=checked)
@@ -187,6 +200,7 @@ class HorizonObstacles:
         self.obstacles[index] = replace(self.obstacles[index], position=pos)
         self.nearest.shapes[index] = shape
         self.world.move(index, shape.centre)
+        self._prev_anchors = None  # anchors of the old place must not linger
 
     def orient(self, path: np.ndarray) -> None:
         """Turn path-frame terms into the arm's axes along a nominal path (K+1, d), m.
@@ -200,14 +214,23 @@ class HorizonObstacles:
             if term.frame == "path":
                 self.frames[o] = frames[o]
                 self.precision[o] = to_world(self.local_precision[o], frames[o])
+            self.along[o] = embed(frames[o][:, 0])
+            across = embed(frames[o][:, 1])  # a planar task goes round in its plane, whatever the object
+            self.side[o] = way_round(self.shapes[o], self.along[o], across) if self.dim == 3 else across
 
     def centre_anchors(self) -> np.ndarray:
         """(n, d) m: each obstacle's centre, moved ``standoff`` behind it along its path frame's first axis."""
         c = np.array([s.centre[: self.dim] for s in self.shapes], float).reshape(self.count, self.dim)
         return c - self.standoff[:, None] * self.frames[:, :, 0]
 
-    def build(self, predicted: np.ndarray) -> ObstacleSet:
-        """The horizon's obstacle terms, linearised at predicted tool positions (H+1, d), m."""
+    def build(self, predicted: np.ndarray, shift: float | None = None) -> ObstacleSet:
+        """The horizon's obstacle terms, linearised at predicted tool positions (H+1, d), m.
+
+        ``shift``: model steps since the previous build (1 in a closed loop of model steps,
+        :meth:`obstacles_at`); None (the default) builds afresh, with no relaxation
+        (:meth:`_relaxed`). The service's ticks build with None today: passing the elapsed
+        fraction of a step through the tracker is a follow-up.
+        """
         H1, d = self.horizon + 1, self.dim
         X0 = check_array("predicted", predicted, (H1, d))
         P = embed(X0)
@@ -231,6 +254,8 @@ class HorizonObstacles:
                 calls += c
                 if self.feature[o] == "radial":
                     a = radial_anchors(P, phi, self.shapes[o].centre)
+                elif self.along[o].any():
+                    a = tiebreak_anchors(P, s, phi, self.shapes[o].centre, self.along[o], self.side[o])
                 else:
                     a = anchors_from_nearest(P, s, phi)
             a = a[:, :d]
@@ -250,7 +275,33 @@ class HorizonObstacles:
             quad_g[:, o] = g
             quad_H[:, o] = psd_project(Hq)
         self.fcl_calls = calls
+        anchors = self._relaxed(anchors, shift)
         return ObstacleSet(self.kind, self.weight, self.precision, self.margin, anchors, quad_g, quad_H)
+
+    def _relaxed(self, anchors: np.ndarray, shift: float | None) -> np.ndarray:
+        """The shape-aware anchors (H+1, n, d) blended with the previous build's, advanced by ``shift`` steps.
+
+        The anchors of a surface or radial feature are linearised at the previous plan's positions,
+        so a plan that turns one way moves them, and the next plan turns back: near a face the
+        commanded acceleration flips sign every step (a period-2 oscillation of the linearisation;
+        measured on a face met head-on and a tall cylinder: 8 to 15 sign changes a second without this,
+        3 to 5 with it, ``tests/test_head_on.py``). Each build keeps ``(1 - ANCHOR_RELAX) ** shift`` of
+        the previous anchors (the same time constant whatever the tick rate); centre, push and plugin
+        terms, whose anchors do not follow the plan that way, are left as built. A blend of two nearest
+        points of a convex shape lies on or inside it, so the feature is at most slightly longer than
+        the distance; the FCL check is what keeps the tool out.
+        """
+        prev = self._prev_anchors
+        self._prev_anchors = None
+        relax = np.array([not c and k != KIND_QUADRATIC for c, k in zip(self.centre_feature, self.kind, strict=True)],
+                         bool)
+        if shift is not None and prev is not None and prev.shape == anchors.shape and relax.any():
+            keep = (1.0 - ANCHOR_RELAX) ** max(float(shift), 0.0)
+            advanced = shift_rows(prev, float(shift))
+            anchors = anchors.copy()
+            anchors[:, relax] = (1.0 - keep) * anchors[:, relax] + keep * advanced[:, relax]
+        self._prev_anchors = anchors.copy()
+        return anchors
 
     def obstacles_at(self, initial: np.ndarray) -> Callable[[int, np.ndarray | None], ObstacleSet]:
         """An ``obstacles_at(k, previous_plan_X)`` for :func:`wary.controller.mpc.closed_loop.run`.
@@ -262,13 +313,27 @@ class HorizonObstacles:
         first = check_array("initial", initial, (self.horizon + 1, self.dim))
 
         def at(k: int, plan: np.ndarray | None) -> ObstacleSet:
-            return self.build(first if plan is None else predicted_from_plan(plan, self.dim))
+            if plan is None:
+                return self.build(first)
+            return self.build(predicted_from_plan(plan, self.dim), shift=1.0)  # one model step later
 
         return at
 
     def check(self, positions: np.ndarray) -> HorizonCheck:
         """FCL safety check of planned tool positions (H+1, d): first colliding step, minimum clearance."""
         return self.world.check(positions)
+
+
+def shift_rows(rows: np.ndarray, shift: float) -> np.ndarray:
+    """``rows`` (H+1, ...) advanced by ``shift`` (>= 0) steps: row k is row k + shift, linearly interpolated,
+    the last row held beyond the end."""
+    n = rows.shape[0]
+    idx = np.arange(n) + shift
+    lo = np.minimum(np.floor(idx).astype(np.int64), n - 1)
+    hi = np.minimum(lo + 1, n - 1)
+    w = np.clip(idx - np.floor(idx), 0.0, 1.0).reshape((n,) + (1,) * (rows.ndim - 1))
+    w = np.where((lo == n - 1).reshape(w.shape), 0.0, w)
+    return (1.0 - w) * rows[lo] + w * rows[hi]
 
 
 def predicted_from_plan(plan_X: np.ndarray, dim: int) -> np.ndarray:
