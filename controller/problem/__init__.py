@@ -10,6 +10,7 @@ acceleration in m/s^2; the model is the exact discretisation of a double integra
 * :mod:`.obstacle_set` the obstacle terms of one solve, in the solver's arrays;
 * :mod:`.path_frame`   the frame along the nominal path in which a class's covariance is learned;
 * :mod:`.arrival`      the arrival fade of the obstacle terms, the distance a term keeps, the arrival test.
+* :mod:`.shaft`        an obstacle term at the shaft's point nearest the obstacle (3-D), derivatives via the tip.
 
 numpy (and numba kernels) in, numpy out. Imports :mod:`wary.controller.base` only.
 """
