@@ -40,10 +40,16 @@ def test_heldout_scene(planar_model_dir, steering, name):
                                 [tuned[o.class_name].beta for o in scene.obstacles])
     ours = rms_distance(result.trajectory.p, demo.x)
     theirs = rms_distance(baseline.x, demo.x)
-    assert ours <= 0.35 * theirs, (ours, theirs)
+    # README "The shipped examples": ratios 0.10-0.26, clearances within 8 %, at the goal (0.03-0.04 mm,
+    # at rest); the bounds sit just outside those figures (the model is learned deterministically)
+    assert ours <= 0.30 * theirs, (ours, theirs)
     demonstrated = np.array([np.min(np.linalg.norm(demo.x - o, axis=1)) for o in obstacles])
-    assert np.all(np.abs(result.clearances - demonstrated) <= 0.2 * demonstrated), (result.clearances, demonstrated)
-    assert np.linalg.norm(result.trajectory.p[-1] - np.array(scene.goal)) <= 0.002
+    assert np.all(np.abs(result.clearances - demonstrated) <= 0.10 * demonstrated), (result.clearances, demonstrated)
+    assert np.linalg.norm(result.trajectory.p[-1] - np.array(scene.goal)) <= 1e-4
+    assert result.arrived, result.outcome  # at the goal and at rest
+    print(f"{name}: ratio {ours / theirs:.3f}, clearances {np.round(1000 * result.clearances, 1)} / "
+          f"{np.round(1000 * demonstrated, 1)} mm, goal error "
+          f"{1000 * np.linalg.norm(result.trajectory.p[-1] - np.array(scene.goal)):.3f} mm")
 
 
 def test_learned_classes_are_positive_definite_and_distinct(planar_model_dir):
