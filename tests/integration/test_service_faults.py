@@ -157,6 +157,8 @@ def test_a_delayed_measured_cp_stream_is_reported_bounded_and_recovers(rig):
         (end, rig.logs())
     if end["state"] == "holding":
         assert np.linalg.norm(path[-1] - goal) < 0.002
+    # a tracking-error stop brakes first (docs/safety.md): count once the brake has ended
+    assert wait_until(lambda: not c.status.get("braking"), 1.0), c.status.get("brake")
     n_servo = c.n_servo
     settle(0.3)
     assert c.n_servo == n_servo, "servo_cp after the motion ended"
