@@ -93,3 +93,13 @@ def test_thin_path_keeps_the_ends_and_millimetre_steps():
     out = thin_path(p)
     assert out[0] == [0.0, 0.0] and out[-1] == [0.01, 0.0] and len(out) == 11
     assert thin_path(np.zeros((0, 2))) == []
+
+
+def test_the_model_cache_is_keyed_on_the_skill_and_dsgmr_is_the_default():
+    from wary.controller.tasks.sweep.model import DEFAULT_SKILL, sweep_model_key
+    from wary.controller.tasks.sweep.runner import SweepOptions, examples_root
+
+    demos = examples_root() / "demos"
+    assert DEFAULT_SKILL == "dsgmr" and SweepOptions().skill == "dsgmr"
+    keys = {sweep_model_key(demos, s) for s in ("dmp", "dsgmr")}
+    assert len(keys) == 2 and sweep_model_key(demos) == sweep_model_key(demos, "dsgmr")

@@ -21,8 +21,9 @@ from wary.controller.tasks.sweep.classes import CLASS_DIR
 # (they then came from the built-in catalogue) must not be reused.
 KEY_SALT = b"sweep model: task classes carried in the model\0"
 
-#: The nominal skill ``wary sweep`` learns by default (``--skill``); see README, "The sweeping task".
-DEFAULT_SKILL = "dmp"
+#: The nominal skill ``wary sweep`` learns by default (``--skill``): DS-GMR, as the paper proposes, and it
+#: measured at least as well as the DMP (README, "The sweeping task": ``bench/sweep_offline.py``).
+DEFAULT_SKILL = "dsgmr"
 
 
 def sweep_model_key(demo_dir: str | Path, skill: str = DEFAULT_SKILL) -> str:

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 from wary.controller.base.errors import WaryError
+from wary.controller.tasks.sweep.model import DEFAULT_SKILL
 from wary.controller.tasks.sweep.pool import run_pooled
 from wary.controller.tasks.sweep.scene import CRUMB
 from wary.controller.tasks.sweep.trials import (
@@ -87,7 +88,7 @@ class SweepOptions:
     plot_trial: int = 0
     timeout: float = 30.0
     jobs: int = 1
-    skill: str = "dmp"
+    skill: str = DEFAULT_SKILL
     stale_after: float | None = None
 
 
