@@ -103,3 +103,18 @@ def test_the_model_cache_is_keyed_on_the_skill_and_dsgmr_is_the_default():
     assert DEFAULT_SKILL == "dsgmr" and SweepOptions().skill == "dsgmr"
     keys = {sweep_model_key(demos, s) for s in ("dmp", "dsgmr")}
     assert len(keys) == 2 and sweep_model_key(demos) == sweep_model_key(demos, "dsgmr")
+
+
+def test_the_crumbs_standoff_is_where_the_brush_shape_seats_it():
+    """The crumb class's standoff is not a tuned number: it is where the shipped brush's V seats the shipped crumb."""
+    from wary.controller.formats.scene import load_scene
+    from wary.controller.tasks.sweep.classes import sweep_catalogue
+    from wary.controller.tasks.sweep.runner import examples_root
+    from wary.controller.tasks.sweep.scene import BrushSpec, push_standoff, sweep_setup
+
+    setup = sweep_setup(load_scene(examples_root() / "scene.yaml"))
+    crumb = setup.object_for("crumb")
+    derived = push_standoff(setup.brush, crumb.size[0] / 2)
+    assert derived == pytest.approx(0.005 + 0.005 * np.tan(0.52) + 0.005)
+    assert sweep_catalogue()["crumb"].spec.standoff == pytest.approx(derived, abs=0.0005)
+    assert push_standoff(BrushSpec(v_angle=0.0), 0.005) == pytest.approx(0.010)  # a flat face: just touching

@@ -124,6 +124,18 @@ class CylinderObject(BaseModel):
 LooseObject = Annotated[BoxObject | CylinderObject, Field(discriminator="shape")]
 
 
+def push_standoff(brush: BrushSpec, half_size: float) -> float:
+    """Where a square object of half-size ``half_size`` (m) sits in the brush's V: its centre's distance (m) ahead
+    of the tool tip, on the brush's middle line.
+
+    The V's faces run from the block's face (``depth / 2`` ahead of the tip) forward by ``|y| tan(v_angle)``
+    at ``y`` across; the object's back corners (at ``+-half_size`` across) rest on them, so its back is
+    ``depth / 2 + half_size tan(v_angle)`` ahead and its centre ``half_size`` further. The ``crumb``
+    class's ``standoff`` is this value for the shipped brush and crumb (5 + 2.9 + 5 = 12.9 mm, 13 mm).
+    """
+    return float(brush.depth / 2 + half_size * np.tan(brush.v_angle) + half_size)
+
+
 def default_objects() -> dict[str, BoxObject | CylinderObject]:
     """A 10 x 10 x 8 mm plastic crumb of 1.5 g and a 2 cm wide, 3 cm tall vase of 30 g."""
     return {

@@ -15,6 +15,6 @@ geometry:
   size: [0.010, 0.010, 0.008]   # m
 safety_margin: 0.0
 feature: push
-standoff: 0.013            # m: where it sits in the middle of the V-faced brush (5 + 5 tan 30° + 5 mm)
+standoff: 0.013            # m: where it sits in the middle of the V-faced brush, from the shapes: scene.push_standoff (5 + 5 tan 30° + 5 mm)
 catch: 0.004               # m: the V face keeps it in the middle; within 4 mm of the line it is not pulled sideways
 collision_check: false
