@@ -227,9 +227,8 @@ class HorizonObstacles:
         """The horizon's obstacle terms, linearised at predicted tool positions (H+1, d), m.
 
         ``shift``: model steps since the previous build (1 in a closed loop of model steps,
-        :meth:`obstacles_at`); None (the default) builds afresh, with no relaxation
-        (:meth:`_relaxed`). The service's ticks build with None today: passing the elapsed
-        fraction of a step through the tracker is a follow-up.
+        :meth:`obstacles_at`; the elapsed fraction of a step between two ticks of the service);
+        None (the default, a new stream) builds afresh, with no relaxation (:meth:`_relaxed`).
         """
         H1, d = self.horizon + 1, self.dim
         X0 = check_array("predicted", predicted, (H1, d))

@@ -481,11 +481,12 @@ class ObstacleTracker:
         """(n, d) tracked obstacle positions, m."""
         return self.scene.positions
 
-    def obstacle_set(self, predicted: np.ndarray) -> ObstacleSet:
-        """The solver's terms for this tick, linearised at predicted positions (H+1, d) when needed."""
+    def obstacle_set(self, predicted: np.ndarray, shift: float | None = None) -> ObstacleSet:
+        """The solver's terms for this tick, linearised at predicted positions (H+1, d) when needed; ``shift``
+        model steps since the last tick's (None: a new stream; see ``HorizonObstacles.build``)."""
         if self._cached is not None:
             return self._cached
-        return self.scene.solver.build(predicted)
+        return self.scene.solver.build(predicted, shift)
 
     def check(self, positions: np.ndarray) -> HorizonCheck:
         """FCL check of planned positions (m, d): tool tip (and shaft in 3-D) against every tracked obstacle's

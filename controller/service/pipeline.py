@@ -75,12 +75,15 @@ class SolveStart:
     """Where a tick's solve starts (task coordinates).
 
     ``s`` (2d,) the state (m, m/s); ``U0`` (H, d) m/s^2 the warm start; ``predicted`` (H+1, d) m the
-    positions the previous plan predicts over the horizon (None when planning from rest).
+    positions the previous plan predicts over the horizon (None when planning from rest); ``shift``
+    the model steps since that plan (the obstacle anchors' relaxation,
+    :meth:`wary.controller.obstacles.terms.HorizonObstacles.build`; None: none).
     """
 
     s: np.ndarray
     U0: np.ndarray
     predicted: np.ndarray | None
+    shift: float | None = None
 
 
 class TickPipeline:
@@ -178,7 +181,7 @@ class TickPipeline:
         else:  # no new measurement since the last tick: the prediction alone
             p_est = p_pred
         start = SolveStart(np.concatenate([p_est, v_now]), shift_actions(st.U, elapsed / dt),
-                           shift_actions(st.X[:, :d], elapsed / dt))
+                           shift_actions(st.X[:, :d], elapsed / dt), elapsed / dt)
         mo.progress += dt_tick
         if mo.progress >= mo.duration and self._ended(mo, st, m, v_now, now):
             return None
@@ -244,7 +247,7 @@ class TickPipeline:
         """One iLQR solve toward the nominal's window at the motion's progress time; None (a fault) if not finite."""
         rt = self.rt
         rp, rv = reference_at(mo.nominal.x, mo.nominal.v, rt.dt, mo.progress, rt.horizon)
-        obstacles = rt.tracker.obstacle_set(rp if start.predicted is None else start.predicted)
+        obstacles = rt.tracker.obstacle_set(rp if start.predicted is None else start.predicted, start.shift)
         obstacles = obstacles.faded(fade_window(mo.fade, mo.progress / rt.dt, rt.horizon))
         sol = rt.solver.solve(start.s, start.U0, rp, rv, rt.weights, rt.limits, obstacles)
         if not (np.all(np.isfinite(sol.X)) and np.all(np.isfinite(sol.U))):
