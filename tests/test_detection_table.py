@@ -151,3 +151,15 @@ def test_a_table_of_detections_gives_them_back():
     assert [d.class_id for d in back] == [d.class_id for d in dets]
     assert all(np.array_equal(a.position, b.position) for a, b in zip(back, dets, strict=True))
     assert math.isclose(decode_detection_table(clutter(0)).stamp, 1.7e9)
+
+
+def test_invalid_utf8_in_a_string_the_controller_does_not_use_is_refused_as_by_the_codec():
+    payload = ros_message([([("gauze", 0.1), ("xx", 0.9)], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                            [0.0, 0.0, 0.0], "o")], 1.7e9, "PSM1_base")
+    at = payload.index(b"gauze")
+    spoiled = payload[:at] + b"g\xc2\x00ze" + payload[at + 5:]  # the losing hypothesis's class_id
+    with pytest.raises(DecodeError):
+        codec.decode_detections(spoiled)
+    with pytest.raises(DecodeError, match="UTF-8"):
+        decode_detection_table(spoiled)
+    assert decode_detection_table(payload).labels == ("xx",)

@@ -5,7 +5,7 @@ cannot travel farther than ``|vel| H dt`` (:func:`horizon_reach`: the velocity l
 plan), so an obstacle whose reach (its class's term, its geometry, its safety margin and the tool's
 radius) ends farther than that from the tool's *region* cannot touch the horizon: it is culled. The
 region is the tool point in a planar task; in 3-D with the shaft it is the segment from the remote
-centre of motion (the base origin) to the tool, since the shaft sweeps everything between them (every
+centre of motion (the base origin) to the tool, since the shaft covers everything between them (every
 point of the shaft at any reachable tool position lies within the reach of that segment).
 
 Of the obstacles left, :func:`nearest_by_clearance` ranks them by a lower bound on their clearance

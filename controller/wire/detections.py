@@ -36,7 +36,7 @@ MIN_DETECTION_BYTES = 102
 
 OK, SHORT, BAD_STRING, TOO_MANY, BAD_POSITION, BAD_ORIENTATION, BAD_SIZE, TRAILING, NOT_UNIT = range(9)
 _ERRORS = {SHORT: "the message ends inside detections[{i}] (offset {p})",
-           BAD_STRING: "invalid string length or missing terminator in detections[{i}] (offset {p})",
+           BAD_STRING: "invalid string length, missing terminator or invalid UTF-8 in detections[{i}] (offset {p})",
            TOO_MANY: "a sequence of {n} elements cannot fit in the bytes left (offset {p})",
            BAD_POSITION: "detections[{i}].bbox.center.position holds NaN or infinity",
            BAD_ORIENTATION: "detections[{i}].bbox.center.orientation holds NaN or infinity",
@@ -62,16 +62,51 @@ def _f64(buf, p, little, scratch, view):
 
 
 @njit(cache=True, nogil=True)
+def _utf8(buf, i, end):
+    """True when bytes [i, end) are valid UTF-8 (as Python's ``bytes.decode`` judges: no overlong forms,
+    no surrogates, nothing above U+10FFFF)."""
+    while i < end:
+        c = buf[i]
+        if c < 0x80:
+            i += 1
+            continue
+        if 0xC2 <= c <= 0xDF:
+            k, lo, hi = 1, 0x80, 0xBF
+        elif c == 0xE0:
+            k, lo, hi = 2, 0xA0, 0xBF
+        elif c == 0xED:
+            k, lo, hi = 2, 0x80, 0x9F
+        elif 0xE1 <= c <= 0xEF:
+            k, lo, hi = 2, 0x80, 0xBF
+        elif c == 0xF0:
+            k, lo, hi = 3, 0x90, 0xBF
+        elif 0xF1 <= c <= 0xF3:
+            k, lo, hi = 3, 0x80, 0xBF
+        elif c == 0xF4:
+            k, lo, hi = 3, 0x80, 0x8F
+        else:
+            return False
+        if i + k >= end or not (lo <= buf[i + 1] <= hi):
+            return False
+        for j in range(2, k + 1):
+            if not (0x80 <= buf[i + j] <= 0xBF):
+                return False
+        i += k + 1
+    return True
+
+
+@njit(cache=True, nogil=True)
 def _string(buf, p, little, out):
     """A string at p (aligned to 4 first): its text's offset and length into ``out``; the next position,
-    or -1 past the end, -2 for a bad length or terminator."""
+    or -1 past the end, -2 for a bad length, terminator or UTF-8 (every string read is checked, as
+    rosbags decodes every one, whether the controller uses it or not)."""
     n = buf.shape[0]
     p = (p + 3) & ~3
     if p + 4 > n:
         return -1
     size = _u32(buf, p, little)
     end = p + 4 + size
-    if size < 1 or end > n or buf[end - 1] != 0:
+    if size < 1 or end > n or buf[end - 1] != 0 or not _utf8(buf, p + 4, end - 1):
         return -2
     out[0] = p + 4
     out[1] = size - 1
