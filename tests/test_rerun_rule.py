@@ -71,6 +71,7 @@ def test_other_ends_pass_through():
 # What a test's name says its subject is, when a stale stop may be that subject.
 SUBJECT = re.compile(r"stale|fresh|clock|delay|lag|late|duplicat|older|out_of_order|killing_the_sim|router_killed")
 MODULES = ["tests.integration.test_service_faults", "tests.integration.test_service_integration",
+           "tests.integration.test_spatial_run",
            "tests.integration.test_view"]
 
 

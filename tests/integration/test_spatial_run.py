@@ -19,10 +19,13 @@ from wary.controller.client.controller import ControllerClient, wait_until
 from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
 from wary.controller.formats.demonstrations import write_demonstration
 from wary.controller.formats.scene import ObstacleSpec, load_scene
+from wary.controller.model.files import read_model
+from wary.controller.planning.plan import catalogue_for, plan
 from wary.sim.demonstrator import Demonstrator, Response, spatial_board
 from wary.sim.launch import SimProcess
 
 from tests.support.paths import SPATIAL
+from tests.support.service_rig import RERUN_ON_STALL, raise_if_starved
 
 pytestmark = pytest.mark.integration
 
@@ -42,12 +45,14 @@ def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
         client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
         assert wait_until(lambda: client.status is not None and client.status["arm_problem"] == "", 120), \
             (client.status, ctl.log_text()[-2000:], sim.log_text()[-2000:])
-        before = (client.fresh_sim_status() or {}).get("contacts", {})
+        sim_before = client.fresh_sim_status() or {}
+        before = sim_before.get("contacts", {})
         client.start_recording()
         client.send_goal(np.array(scene.goal, float))
         end = client.wait_state(("holding", "stopped", "fault"), 60)
         path = client.stop_recording()
         assert end is not None, ctl.log_text()[-3000:]
+        raise_if_starved(end, client, sim_before)  # a LoadStall only with the simulator's evidence
         assert end["state"] == "holding", (end["state"], end["reason"], ctl.log_text()[-3000:])
         after = (client.fresh_sim_status() or {}).get("contacts", {})
         contacts = {k: v - before.get(k, 0) for k, v in after.items()}
@@ -59,16 +64,20 @@ def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
         sim.cleanup()
 
 
+@RERUN_ON_STALL
 def test_a_heldout_3d_scene_runs_to_the_goal_without_contact(spatial_model_dir):
     scene_file = SPATIAL / "heldout" / "scenes" / "cat_vase.yaml"
     scene = load_scene(scene_file)
     end, path, contacts = run_scene(spatial_model_dir, scene_file)
     assert sum(contacts.values()) == 0, contacts
-    assert np.linalg.norm(path[-1] - np.array(scene.goal)) < 0.002
+    # README "In 3-D": at the goal (0.05 mm), 41.4 / 24.4 mm from the cat / the vase against 41.9 / 24.3
+    # planned; the bounds: the controller's own arrival test (1 mm), executed within 5 % of planned
+    assert np.linalg.norm(path[-1] - np.array(scene.goal)) < 0.001
     assert end["counts"]["pauses"] == 0  # never a protective stop: the shaft and the tip kept clear
-    for ob in scene.obstacles:  # each object's learned distance, kept by the real loop
+    planned = plan(read_model(spatial_model_dir), scene, catalogue_for(spatial_model_dir)).clearances
+    for ob, want in zip(scene.obstacles, planned, strict=True):  # each object's learned distance, kept
         executed = float(np.min(np.linalg.norm(path - np.array(ob.position), axis=1)))
-        assert executed > {"cat": 0.035, "vase": 0.019}[ob.class_name], (ob.class_name, executed)
+        assert abs(executed - want) <= 0.05 * want, (ob.class_name, executed, want)
 
 
 def _teach_a_small_cat(folder):
