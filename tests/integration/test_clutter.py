@@ -8,6 +8,7 @@ moving tool among the same 300: the FCL check stops the motion for it.
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -20,9 +21,28 @@ from wary.controller.wire import codec
 
 from tests.support.clutter import ClutterPublisher, far_detections
 from tests.support.paths import SCENES
-from tests.support.service_rig import OBSTACLES_KEY, ORIGIN, RERUN_ON_STALL, Rig
+from tests.support.service_rig import OBSTACLES_KEY, ORIGIN, RERUN_ON_STALL, LoadStall, Rig
 
 pytestmark = pytest.mark.integration
+
+OVERSUBSCRIBED = 2.0  # runnable processes per core (1-minute load average) beyond which a restart is the machine's
+
+
+def _no_restart(restarts: int, loop: dict) -> None:
+    """No stream restart during the motion; on a machine running more than OVERSUBSCRIBED processes per core a
+    restart is a LoadStall (the test reruns, the evidence in its message), else a failure.
+
+    A restart is a loop that did not tick for 10 ms: with 300 far detections costing the loop nothing, only
+    the scheduler can do that, and on this 2-core machine under another session's load (1-minute load 10-15)
+    runs without any detection restarted as often (bench/clutter.py, README Benchmarks).
+    """
+    if restarts == 0:
+        return
+    load = os.getloadavg()[0]
+    why = f"{restarts} stream restart(s) with 300 far detections; load average {load:.1f} on {os.cpu_count()} cores"
+    if load > OVERSUBSCRIBED * (os.cpu_count() or 1):
+        raise LoadStall(why)
+    raise AssertionError(f"{why}; loop {loop}")
 
 
 @RERUN_ON_STALL
@@ -45,7 +65,7 @@ def test_300_far_detections_at_10_hz_cost_no_restart_and_a_near_one_among_them_s
         assert end["state"] == "holding", (end["reason"], c.status["loop"], c.status["counts"], rig.logs())
         assert np.linalg.norm(path[-1] - goal) < 2e-3
         status = c.fresh_status(3.0)
-        assert status["counts"]["restarts"] == restarts, status["loop"]
+        _no_restart(status["counts"]["restarts"] - restarts, status["loop"]["run"])
         p = status["perception"]
         assert (p["received"], p["read"], p["in_check"], p["truncated"]) == (300, 300, 0, 0), p
         assert p["culled"] + p["in_solver"] == 300 and p["in_solver"] <= 16
@@ -55,7 +75,7 @@ def test_300_far_detections_at_10_hz_cost_no_restart_and_a_near_one_among_them_s
         c.send_goal(to_base(start, ORIGIN)[0])
         assert c.wait_state(("moving",), 5) is not None, rig.logs()
         assert wait_until(lambda: c.status["progress_s"] is not None and c.status["progress_s"] > 0.4, 5)
-        here = c.position[:2] - ORIGIN[:2]
+        here = c.position()[:2] - ORIGIN[:2]
         ahead = here + 0.012 * (start - here) / np.linalg.norm(start - here)
         pub.set_near([codec.Detection("chair", to_base(ahead, ORIGIN)[0], np.zeros(3), id="in_the_way")])
         t0 = time.monotonic()
