@@ -103,8 +103,8 @@ class Setup:
     def go(self) -> tuple[float, float, dict]:
         """Send the scene's goal; (monotonic time sent, time the motion ended, the final status)."""
         c = self.client
+        before = c.sim_status or c.fresh_sim_status(2.5)  # none yet right after the start: the next
         t0 = time.monotonic()
-        before = c.sim_status
         c.send_goal(to_base(np.array(self.scene.goal), ORIGIN)[0])
         assert c.wait_state(("moving",), 5) is not None, self.logs()
         end = c.wait_state(("holding", "stopped", "fault"), 30)

@@ -32,8 +32,11 @@ class Rig:
         self.client: ControllerClient | None = None
 
     def mark(self) -> None:
-        """Keep the simulator's latest status as the start of a motion's window (:func:`raise_if_starved`)."""
-        self.sim_before = self.client.sim_status
+        """Keep the simulator's latest status as the start of a motion's window (:func:`raise_if_starved`).
+
+        Right after the start none may have come yet (1 Hz): then the next one, within 2.5 s.
+        """
+        self.sim_before = self.client.sim_status or self.client.fresh_sim_status(2.5)
 
     def start(self) -> Rig:
         self.sim.start()
