@@ -101,8 +101,10 @@ def test_an_obstacle_published_mid_motion_is_avoided(rig):
     nominal = nominal_path(rig.model_dir, to_plane(c.position()[None], ORIGIN)[0], goal)
     cat = nominal.x[len(nominal.x) // 2]  # on the nominal path, half way
     c.start_recording()
+    rig.mark()
     c.send_goal(to_base(goal, ORIGIN)[0])
     time.sleep(0.25 * nominal.t[-1])  # a quarter of the way: then the cat appears
+    raise_if_starved(c.status, c, rig.sim_before)  # stopped stale already: the rerun rule
     assert c.status["state"] == "moving", c.status
     here = to_plane(c.position()[None], ORIGIN)[0]
     assert np.linalg.norm(here - cat) > 0.03  # it appears ahead of the tool, not on it

@@ -70,7 +70,10 @@ class Rig:
         return self.finish(timeout)
 
     def finish(self, timeout: float = 20.0) -> tuple[dict, np.ndarray]:
-        """Wait for the motion under way (recording) to end; (final status, path in task coordinates)."""
+        """Wait for the motion under way (recording) to end; (final status, path in task coordinates).
+
+        A caller that sent the goal itself calls :meth:`mark` before it, for the stop's window.
+        """
         c = self.client
         end = c.wait_state(("holding", "stopped", "fault"), timeout)
         path = c.stop_recording()
