@@ -152,16 +152,17 @@ def test_learning_a_pushed_object_needs_its_recorded_motion():
     replays the motion learns an attracting class that explains held-out demonstrations near their noise; the fit that
     believes the crumb stood still explains them worse."""
     rng = np.random.default_rng(0)
-    train, test = _demos(rng, 4, 0.0005), _demos(rng, 3, 0.0005)
-    res = fit(train, SETTINGS, LAYOUT, Q, restarts=1, signs=SIGNS)
+    train, test = _demos(rng, 5, 0.0005), _demos(rng, 3, 0.0005)
+    grid = dict(grid_weights=np.geomspace(3.0, 100.0, 3), grid_widths=np.geomspace(0.01, 0.04, 3))  # test time
+    res = fit(train, SETTINGS, LAYOUT, Q, restarts=1, signs=SIGNS, **grid)
     learned = LAYOUT.unpack(res.theta, SIGNS)["crumb"]
     assert learned.weight < 0
     noise = np.sqrt(loss(test, SETTINGS, LAYOUT, LAYOUT.pack({"crumb": TRUE}), Q, signs=SIGNS))
     held_out = np.sqrt(loss(test, SETTINGS, LAYOUT, res.theta, Q, signs=SIGNS))
-    assert held_out <= 1.5 * noise
+    assert held_out <= 1.3 * noise
     still = [DemoProblem(p.name, p.s0, p.ref_p, p.ref_v, p.target, p.classes, p.positions, p.frames) for p in train]
-    blind = fit(still, SETTINGS, LAYOUT, Q, restarts=1, signs=SIGNS)
-    assert np.sqrt(loss(test, SETTINGS, LAYOUT, blind.theta, Q, signs=SIGNS)) > 1.5 * held_out
+    blind = fit(still, SETTINGS, LAYOUT, Q, restarts=1, signs=SIGNS, **grid)
+    assert np.sqrt(loss(test, SETTINGS, LAYOUT, blind.theta, Q, signs=SIGNS)) > 3 * held_out
 
 
 class _Skill:

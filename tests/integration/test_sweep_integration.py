@@ -35,7 +35,9 @@ def _sweep(cache_dir, *args):
 
 def test_two_sweeps_through_the_whole_stack(tmp_path, cache_dir):
     out = tmp_path / "trial.png"
-    proc, doc = _sweep(cache_dir, "--trials", "2", "--seed", "3", "--plot", str(out))
+    # --stale-after 0.25: this 2-core machine runs other suites beside it, and a controller starved of the arm's
+    # state for 50 ms stops (three times in a row ends the trial); what is tested here is the sweep
+    proc, doc = _sweep(cache_dir, "--trials", "2", "--seed", "3", "--stale-after", "0.25", "--plot", str(out))
     s = doc["summary"]
     assert s["trials"] == 2 and len(doc["trials"]) == 2
     assert s["trials_touching_vase"] == 0, doc["trials"]
