@@ -21,28 +21,23 @@ from wary.controller.wire import codec
 
 from tests.support.clutter import ClutterPublisher, far_detections
 from tests.support.paths import SCENES
-from tests.support.service_rig import OBSTACLES_KEY, ORIGIN, RERUN_ON_STALL, LoadStall, Rig
+from tests.support.service_rig import OBSTACLES_KEY, ORIGIN, RERUN_ON_STALL, Rig
 
 pytestmark = pytest.mark.integration
 
-OVERSUBSCRIBED = 2.0  # runnable processes per core (1-minute load average) beyond which a restart is the machine's
-
-
 def _no_restart(restarts: int, loop: dict) -> None:
-    """No stream restart during the motion; on a machine running more than OVERSUBSCRIBED processes per core a
-    restart is a LoadStall (the test reruns, the evidence in its message), else a failure.
+    """No stream restart during the motion: a failure whatever the machine's load.
 
-    A restart is a loop that did not tick for 10 ms: with 300 far detections costing the loop nothing, only
-    the scheduler can do that, and on this 2-core machine under another session's load (1-minute load 10-15)
-    runs without any detection restarted as often (bench/clutter.py, README Benchmarks).
+    A restart is a loop that did not tick for 10 ms. A restart is this test's subject (clutter must not
+    cost the loop its period), so it is never a reason to rerun; the load average goes into the message
+    for whoever reads the failure (on this 2-core machine under another session's load, 1-minute load
+    10-15, runs without any detection restarted too: bench/clutter.py, README Benchmarks).
     """
     if restarts == 0:
         return
     load = os.getloadavg()[0]
-    why = f"{restarts} stream restart(s) with 300 far detections; load average {load:.1f} on {os.cpu_count()} cores"
-    if load > OVERSUBSCRIBED * (os.cpu_count() or 1):
-        raise LoadStall(why)
-    raise AssertionError(f"{why}; loop {loop}")
+    raise AssertionError(f"{restarts} stream restart(s) with 300 far detections; load average {load:.1f} "
+                         f"on {os.cpu_count()} cores; loop {loop}")
 
 
 @RERUN_ON_STALL
