@@ -55,9 +55,14 @@ def test_only_the_loop_thread_runs_under_sched_fifo(planar_model_dir):
             client.close()
         ctl.cleanup()
         sim.cleanup()
-    fifo = {tid: name for tid, (name, policy) in threads.items() if policy == os.SCHED_FIFO}
+    # zenoh-shm's watchdog threads ("Watchdog Validator", "Watchdog Confirmator"; /proc shows 15 characters)
+    # are started lazily by Zenoh itself with a real-time priority of their own, with or without
+    # --realtime, wherever the process may: they are Zenoh's, not threads wary started or switched
+    zenoh_own = {tid for tid, (name, _) in threads.items() if name.startswith("Watchdog ")}
+    fifo = {tid: name for tid, (name, policy) in threads.items() if policy == os.SCHED_FIFO and tid not in zenoh_own}
     # the loop runs on the main thread (tid = pid); the model watcher started after the switch, and
     # Zenoh's runtime threads, are all at the normal policy
     assert fifo == {ctl.proc.pid: threads[ctl.proc.pid][0]}, threads
     assert len(threads) > 3, threads  # Python's threads (the watcher, the planner) and Zenoh's
-    assert all(policy == os.SCHED_OTHER for tid, (_, policy) in threads.items() if tid != ctl.proc.pid), threads
+    assert all(policy == os.SCHED_OTHER for tid, (_, policy) in threads.items()
+               if tid != ctl.proc.pid and tid not in zenoh_own), threads
