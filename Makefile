@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test test-fast demo lint bench clean clean-cache
+.PHONY: test test-all test-fast demo lint bench clean clean-cache
 
 $(STAMP): pyproject.toml setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ test: lint
 	@shared=$$(mktemp -d); trap 'rm -rf "$$shared"' EXIT; \
 	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -n 2 -m "not integration" && \
 	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -m integration
+
+# make test and the tests marked slow (tests/conftest.py)
+test-all:
+	WARY_SLOW_TESTS=1 $(MAKE) test
 
 # everything but tests/integration (the tests that start real processes)
 test-fast: lint

@@ -65,7 +65,14 @@ def spatial_model_dir(tmp_path_factory) -> Path:
 
 def pytest_collection_modifyitems(items):
     """Every test under tests/integration starts real processes: mark it so (``make test`` runs them
-    after the unit tests, one at a time)."""
+    after the unit tests, one at a time). Tests marked ``slow`` (a wheel built and installed, whole bags
+    recorded, kill -9 campaigns: a minute or more each, or their guarantee held again by a quicker test)
+    run only with ``WARY_SLOW_TESTS=1`` (``make test-all``), so that ``make test`` stays under 10 minutes
+    on a 2-core machine."""
+    slow = os.environ.get("WARY_SLOW_TESTS") == "1"
+    skip = pytest.mark.skip(reason="slow: runs with WARY_SLOW_TESTS=1 (make test-all)")
     for item in items:
         if INTEGRATION in Path(str(item.fspath)).parents:
             item.add_marker(pytest.mark.integration)
+        if not slow and item.get_closest_marker("slow") is not None:
+            item.add_marker(skip)

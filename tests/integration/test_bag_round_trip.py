@@ -31,7 +31,7 @@ from tests.support.bags import write_bag
 from tests.support.paths import SPATIAL
 from tests.support.sim_harness import ArmClient
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.slow]  # 40-50 s: WARY_SLOW_TESTS=1
 
 VASE = np.array([-0.004, 0.002, -0.142])  # under the middle of the reach
 

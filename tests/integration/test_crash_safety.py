@@ -128,6 +128,7 @@ def restore_old(model: Path, learned: dict) -> None:
         (model / rel).write_bytes(data)
 
 
+@pytest.mark.slow  # 15 s; the random-moment kills below run in make test
 def test_learn_killed_at_every_write_step_leaves_old_or_new_model(learned):
     model = learned["root"] / "at_fsync"
     outcomes = []

@@ -51,6 +51,7 @@ def _demonstrate(sim, scene, out, tmp_path, bump: float):
         client.close()
 
 
+@pytest.mark.slow  # 20 s
 def test_recorded_demonstrations_are_learned(tmp_path):
     out = tmp_path / "demos"
     free = _scene(tmp_path, "free", [])

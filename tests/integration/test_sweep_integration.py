@@ -33,6 +33,7 @@ def _sweep(cache_dir, *args):
     return proc, doc
 
 
+@pytest.mark.slow  # 35 s; test_two_pairs_share_the_trials runs trials through the stack in make test
 def test_two_sweeps_through_the_whole_stack(tmp_path, cache_dir):
     out = tmp_path / "trial.png"
     # --stale-after 0.25: this 2-core machine runs other suites beside it, and a controller starved of the arm's

@@ -28,7 +28,7 @@ from wary.controller.learning.cache import demos_key
 
 from tests.support.paths import EXAMPLES, ROOT
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.slow]  # 75-95 s: WARY_SLOW_TESTS=1
 
 FULL = os.environ.get("WARY_WHEEL_FULL") == "1"
 
