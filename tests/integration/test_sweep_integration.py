@@ -67,4 +67,6 @@ def test_two_pairs_share_the_trials(cache_dir):
     s = doc["summary"]
     assert s["trials_touching_vase"] == 0, doc["trials"]
     assert doc["exit_status"] == (0 if s["crumb_share"] >= 0.9 else 1)
-    assert "cached" in proc.stderr
+    # the model is learned into (or, after the slow test above, read from) the cache folder, once for both pairs
+    assert ("cached" in proc.stderr) != ("learning: nominal skill" in proc.stderr), proc.stderr[-3000:]
+    assert len(list(cache_dir.rglob("skill.yaml"))) == 1
