@@ -35,7 +35,9 @@ from wary.sim.launch import SimProcess
 from tests.support.fault_proxy import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FaultProxy
 from tests.support.service_rig import NEVER_RERUN, ORIGIN, RERUN_ON_STALL, Rig, nominal_path, raise_if_starved
 
-pytestmark = pytest.mark.integration
+# slow: 70 s; on a fresh clone (cold numba cache) its motions end in stale/tracking stops, on a warm one
+# they pass: see tests/conftest.py
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 NS = "relay"
 OBST = "test/obstacles"

@@ -27,7 +27,8 @@ from wary.sim.launch import SimProcess
 from tests.support.paths import SPATIAL
 from tests.support.service_rig import RERUN_ON_STALL, raise_if_starved
 
-pytestmark = pytest.mark.integration
+# slow: 45 s; fails on a fresh clone (cold numba cache) as test_service_faults does
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
 def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
