@@ -75,8 +75,8 @@ def _tracker(planar_model_dir, max_obstacles: int = 16) -> tuple[ObstacleTracker
     return tr, rt
 
 
-def _table(dets) -> DetectionTable:
-    return DetectionTable.of(dets, 1.0, "PSM1_base")
+def _table(dets, stamp: float = 1.0) -> DetectionTable:
+    return DetectionTable.of(dets, stamp, "PSM1_base")
 
 
 def test_far_detections_are_culled_and_near_ones_checked_and_solved(planar_model_dir):
@@ -127,6 +127,28 @@ def test_the_scene_is_built_by_the_worker_not_in_the_tick(planar_model_dir):
     # past SLACK while streaming (the worker is behind): built here, and counted
     assert tr.advance(None, PerceptionHint(tool=np.array([0.1 + 1.2 * SLACK, 0.0])), jobs.append, True)
     assert tr.inline_builds == 1 and tr.scene.anchor[0] == pytest.approx(0.1 + 1.2 * SLACK)
+
+
+def test_a_static_scene_published_again_starts_no_build_and_a_change_does(planar_model_dir):
+    tr, _ = _tracker(planar_model_dir)
+    jobs = []
+    cat = codec.Detection("cat", np.asarray(ORIGIN) + np.array([0.1, 0.05, 0.0]), np.zeros(3), id="c")
+    hint = PerceptionHint(tool=np.array([0.1, 0.0]))
+    tr.advance(_table([cat], stamp=1.0), hint, jobs.append, False)
+    jobs.pop()()
+    tr.advance(None, hint, jobs.append, False)
+    for k in range(5):  # the same detections, newer stamps: nothing to build
+        tr.advance(_table([cat], stamp=1.1 + 0.1 * k), hint, jobs.append, False)
+    assert jobs == [] and tr.repeats == 5 and tr.summary()["repeats"] == 5
+    moved = codec.Detection("cat", np.asarray(ORIGIN) + np.array([0.1, 0.0501, 0.0]), np.zeros(3), id="c")
+    tr.advance(_table([moved], stamp=2.0), hint, jobs.append, False)
+    assert len(jobs) == 1  # 0.1 mm is a change
+    jobs.pop()()
+    tr.advance(None, hint, jobs.append, False)
+    assert tr.positions()[0][1] == pytest.approx(0.0501)
+    relabelled = codec.Detection("chair", moved.position, np.zeros(3), id="c")
+    tr.advance(_table([relabelled], stamp=2.1), hint, jobs.append, False)
+    assert len(jobs) == 1
 
 
 def test_a_goal_is_judged_on_the_detections_near_it_even_when_culled(planar_model_dir):

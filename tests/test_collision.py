@@ -143,3 +143,37 @@ def test_the_broad_phase_bounds_only_near_obstacles_and_still_finds_the_contact(
         assert (hit.first_collision, hit.min_clearance) == (alone.first_collision, alone.min_clearance)
         world.move(150, np.array([0.02, 0.5, -0.1 if dim == 3 else 0.0]))  # out of the way: the tree follows
         assert not world.check(Pd).collides
+
+
+def _sampled_shaft_clearance(shape: Shape, p: np.ndarray, tool: ToolModel, margin: float) -> float:
+    """The shaft (the segment from the origin to p, plus its radius) against a primitive, by sampling the
+    segment at 20001 points (within ~5 um of the exact distance) and FCL's point-versus-shape distances."""
+    obj = fcl.CollisionObject(fcl_geometry(shape), fcl.Transform(shape.centre))
+    point = fcl.Sphere(1e-9)
+
+    def dist(q):
+        return max(fcl.distance(obj, fcl.CollisionObject(point, fcl.Transform(q)), fcl.DistanceRequest(),
+                                fcl.DistanceResult()), 0.0)
+
+    along = np.linspace(0.0, 1.0, 2001)[:, None] * p
+    coarse = np.array([dist(q) for q in along])
+    k = int(np.argmin(coarse))  # refine around the coarse minimum (the distance is convex along the segment)
+    lo, hi = max(k - 1, 0) / 2000, min(k + 1, 2000) / 2000
+    fine = min(dist(t * p) for t in np.linspace(lo, hi, 401))
+    return max(min(fine, coarse[k]) - tool.shaft_radius, 0.0) - margin
+
+
+@given(obstacle=shapes(), P=horizons(), margin=st.floats(0.0, 0.01))
+def test_closed_form_clearances_are_exact(obstacle, P, margin):
+    """The tool against axis-aligned primitives is answered without FCL's narrow phase: the tip's clearance
+    equals FCL's (FCL objects of the test's own); the shaft's equals the segment sampled densely against FCL's
+    point distances (FCL's own capsule reads up to ~0.1 mm far when the shaft is nearly vertical)."""
+    tool = ToolModel()
+    world = CollisionWorld([obstacle], np.array([margin]), tool, dim=3)
+    for p in P[::10]:
+        tip = fcl.CollisionObject(fcl.Sphere(tool.tip_radius), fcl.Transform(p))
+        obj = fcl.CollisionObject(fcl_geometry(obstacle), fcl.Transform(obstacle.centre))
+        want = max(fcl.distance(obj, tip, fcl.DistanceRequest(), fcl.DistanceResult()), 0.0) - margin
+        np.testing.assert_allclose(world.clearance(0, p, 0), want, atol=1e-7)
+        np.testing.assert_allclose(world.clearance(1, p, 0), _sampled_shaft_clearance(obstacle, p, tool, margin),
+                                   atol=2e-6)

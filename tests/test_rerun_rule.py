@@ -20,7 +20,8 @@ from tests.support.service_rig import (
     starvation_evidence,
 )
 
-STALE_END = {"state": "stopped", "reason": "arm state stale: no measured_cp for 50 ms"}
+NO_COMPILES = {"count": 0, "seconds": 0.0, "last": []}
+STALE_END = {"state": "stopped", "reason": "arm state stale: no measured_cp for 50 ms", "compiles": NO_COMPILES}
 
 
 def status(overruns: int = 0, gaps: int = 0, wall: float = 10.0) -> dict:
@@ -65,7 +66,15 @@ def test_a_stale_stop_without_the_simulators_evidence_is_a_failure_not_a_load_st
 def test_other_ends_pass_through():
     for end in ({"state": "holding", "reason": ""}, {"state": "stopped", "reason": "tracking error 6.1 mm"},
                 {"state": "fault", "reason": "arm FAULT"}):
-        raise_if_starved(end, FakeClient(None), None)
+        raise_if_starved({**end, "compiles": NO_COMPILES}, FakeClient(None), None)
+
+
+def test_a_kernel_compiled_while_the_service_ran_is_a_failure_whatever_the_end():
+    late = {"count": 1, "seconds": 1.4, "last": ["fit_lag(array(float64, 2d, C),)"]}
+    for end in ({"state": "holding", "reason": ""}, STALE_END):
+        with pytest.raises(AssertionError, match=r"compiled numba kernels while running: .*fit_lag") as err:
+            raise_if_starved({**end, "compiles": late}, FakeClient(status(2, 1, 11.0)), status(0, 1))
+        assert not isinstance(err.value, LoadStall)
 
 
 # What a test's name says its subject is, when a stale stop may be that subject.

@@ -11,6 +11,9 @@ for primitives the bounds are (nearly) exact:
   turns the bracket into a rigorous lower bound (``value - bracket * |b - a|``);
 * a mesh gets the larger of its bounding-sphere and bounding-box distances (its hull is unknown here).
 
+The same search run to a 1e-10 bracket (:func:`segment_distance`) is the shaft's exact distance to an
+axis-aligned primitive, which the collision world uses instead of an FCL call (see its module doc).
+
 Shape codes: 0 sphere (radius), 1 box (half extents), 2 cylinder (radius, half length along z),
 3 capsule (radius, half length along z), 4 mesh (bounding box half extents and bounding radius).
 """
@@ -25,6 +28,7 @@ KIND_CODES = {"sphere": SPHERE, "box": BOX, "cylinder": CYLINDER, "capsule": CAP
 
 _GOLDEN = 0.6180339887498949
 _ITERATIONS = 24  # bracket 0.618^24 ~ 1e-5 of the segment: bound within ~2 um for a 0.2 m shaft
+_EXACT_ITERATIONS = 48  # segment_distance: 0.618^48 ~ 1e-10 of the segment
 
 
 @njit(cache=True)
@@ -76,6 +80,38 @@ def segment_lower_bound(kind, dims, half, radius, a, b):
     gb = point_distance(kind, dims, half, radius, b[0], b[1], b[2])
     best = min(min(g1, g2), min(ga, gb))
     return max(best - (hi - lo) * length, 0.0)
+
+
+@njit(cache=True)
+def segment_distance(kind, dims, half, radius, a, b):
+    """The distance (m; 0 when they meet) from the segment ab (relative to the centre) to a convex primitive.
+
+    A golden-section search of the convex ``t -> distance(a + t (b - a))`` to a bracket of 0.618^48 of the
+    segment: the smallest value found exceeds the minimum by at most bracket * |b - a| (~2e-11 m for a
+    0.2 m shaft). For a mesh it is a distance to its bounding volumes, not to the mesh.
+    """
+    ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    lo, hi = 0.0, 1.0
+    t1 = hi - _GOLDEN * (hi - lo)
+    t2 = lo + _GOLDEN * (hi - lo)
+    g1 = point_distance(kind, dims, half, radius, a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez)
+    g2 = point_distance(kind, dims, half, radius, a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez)
+    for _ in range(_EXACT_ITERATIONS):
+        if g1 <= 0.0 or g2 <= 0.0:
+            return 0.0
+        if g1 < g2:
+            hi = t2
+            t2, g2 = t1, g1
+            t1 = hi - _GOLDEN * (hi - lo)
+            g1 = point_distance(kind, dims, half, radius, a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez)
+        else:
+            lo = t1
+            t1, g1 = t2, g2
+            t2 = lo + _GOLDEN * (hi - lo)
+            g2 = point_distance(kind, dims, half, radius, a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez)
+    ga = point_distance(kind, dims, half, radius, a[0], a[1], a[2])
+    gb = point_distance(kind, dims, half, radius, b[0], b[1], b[2])
+    return min(min(g1, g2), min(ga, gb))
 
 
 @njit(cache=True)

@@ -18,7 +18,11 @@ to the bare geometry is at most the margin, so a box's inflated corners are roun
 shaft, bounding volumes for meshes) rank the (step, obstacle, part) pairs, and exact FCL distances
 are taken in that order only until no remaining bound can beat the best (branch and bound); pairs
 whose bound allows contact are checked in step order until one is in contact, so the first
-colliding step and the minimum clearance are FCL's answers, not the bounds'.
+colliding step and the minimum clearance are exact answers, not the bounds'. Against an axis-aligned
+sphere, box, cylinder or capsule the exact answer comes from :mod:`.clearance` itself (the tip's distance
+in closed form, the shaft's by the convex search run to ~1e-11 m) instead of an FCL call: a call costs
+0.1-0.3 ms from Python, most of a 3-D tick's check, and FCL's GJK reads the shaft up to ~0.1 mm far
+where the shaft is nearly vertical, the unsafe side. Oriented shapes and meshes go to FCL.
 
 **Broad phase.** Before any bound, an FCL ``DynamicAABBTreeCollisionManager`` over every checked
 obstacle's bounding sphere (its geometry's bounding radius plus its margin) answers which of them
@@ -38,7 +42,7 @@ from dataclasses import dataclass, replace
 import fcl
 import numpy as np
 from wary.controller.base.checks import check_array
-from wary.controller.geometry.clearance import KIND_CODES, horizon_bounds
+from wary.controller.geometry.clearance import KIND_CODES, horizon_bounds, point_distance, segment_distance
 from wary.controller.geometry.shapes import Shape, embed
 
 TIP = 0
@@ -75,7 +79,7 @@ class HorizonCheck:
         penetration is reported as 0 distance, so it is never below minus the margin).
     min_step, min_obstacle: where the minimum occurs (-1 with no obstacles).
     min_part: "tip" or "shaft".
-    queries: number of exact FCL distance calls made.
+    queries: number of exact distances taken (FCL calls, or closed forms where they are exact).
     """
 
     first_collision: int | None
@@ -110,14 +114,20 @@ def fcl_geometry(shape: Shape) -> fcl.CollisionGeometry:
 
 
 def _rotation_z_to(u: np.ndarray) -> np.ndarray:
-    """A rotation (3, 3) taking the z axis to the unit vector u (3,)."""
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(u @ z)
+    """A rotation (3, 3) taking the z axis to the unit vector u (3,) (Rodrigues about z x u)."""
+    x, y, c = float(u[0]), float(u[1]), float(u[2])
     if c < -1.0 + 1e-12:
         return np.diag([1.0, -1.0, -1.0])
-    k = np.cross(z, u)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + K + K @ K / (1.0 + c)
+    f = 1.0 / (1.0 + c)  # k = z x u = (-y, x, 0); R = I + [k]x + [k]x^2 / (1 + c)
+    return np.array([[1.0 - f * x * x, -f * x * y, x],
+                     [-f * x * y, 1.0 - f * y * y, y],
+                     [-x, -y, 1.0 - f * (x * x + y * y)]])
+
+
+def _exact_in_closed_form(shape: Shape) -> bool:
+    """True when :mod:`.clearance` answers the tool's distance to ``shape`` exactly (an axis-aligned sphere,
+    box, cylinder or capsule): the tip's in closed form, the shaft's by a convex search to ~1e-11 m."""
+    return shape.rotation is None and shape.kind != "mesh"
 
 
 class CollisionWorld:
@@ -155,6 +165,8 @@ class CollisionWorld:
         self._dims = np.array([s.dims for s in self.shapes], float).reshape(n, 3)
         self._radius = np.array([s.bounding_radius for s in self.shapes], float)
         self._half = np.array([s.half_extents for s in self.shapes], float).reshape(n, 3)
+        # per part, per obstacle: answered in closed form (exact) instead of by FCL
+        self._closed = [_exact_in_closed_form(s) for s in self.shapes]
         self._broad: fcl.DynamicAABBTreeCollisionManager | None = None
         self._spheres: list[fcl.CollisionObject] = []
 
@@ -214,6 +226,8 @@ class CollisionWorld:
     def clearance(self, part: int, p: np.ndarray, o: int) -> float:
         """Exact clearance (m) of one tool part at tool position p (3,) from obstacle o's inflated geometry."""
         shape = self.shapes[o]
+        if self._closed[o]:
+            return self._closed_form(part, p, o)
         R = shape.rotation  # None: the obstacle's axes are the base frame's
         local = shape.to_local(p)
         if part == TIP:
@@ -236,6 +250,21 @@ class CollisionWorld:
             if float((local - np.asarray(result.nearest_points[0])) @ normals[result.b1]) < 0.0:
                 d = 0.0
         return d - float(self.margins[o])
+
+    def _closed_form(self, part: int, p: np.ndarray, o: int) -> float:
+        """The clearance (m) of ``part`` at tool position p (3,) from obstacle o where :mod:`.clearance` has it
+        exactly (:func:`_exact_in_closed_form`): the distance of the part's core (the tip's point, the shaft's
+        segment from the RCM) to the bare shape, less the part's radius (penetration counts as zero), less the
+        margin."""
+        q = p - self._centres[o]
+        kind, dims, half, radius = self._kinds[o], self._dims[o], self._half[o], self._radius[o]
+        if part == TIP:
+            core = point_distance(kind, dims, half, radius, q[0], q[1], q[2])
+            tool_radius = self.tool.tip_radius
+        else:
+            core = segment_distance(kind, dims, half, radius, -self._centres[o], q)
+            tool_radius = self.tool.shaft_radius
+        return max(float(core) - float(tool_radius), 0.0) - float(self.margins[o])
 
     def check(self, positions: np.ndarray) -> HorizonCheck:
         """Check a planned horizon of tool positions (H+1, d), m: first colliding step and minimum clearance."""

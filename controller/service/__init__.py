@@ -24,6 +24,7 @@ Pure parts first, the network at the edge:
 * :mod:`.inbox`      latest-sample holders the Zenoh callbacks write, through the stamp filters;
 * :mod:`.model_watch` the model directory while running: changed (staged for the next goal) or gone;
 * :mod:`.node`       the Zenoh node: subscribers, the paced loop, ``servo_cp`` and ``controller/status``;
+* :mod:`.compile_watch` numba compilations after the warm-up (``compiles`` in the status);
 * :mod:`.realtime`   opt-in SCHED_FIFO for the loop thread (``wary run --realtime``);
 * :mod:`.status_text` one line of text for a status document (``wary status``, ``wary goal``).
 

@@ -32,6 +32,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,80 @@ class LagFit:
     travel: float
     sigma: float
     samples: int
+
+
+@njit(cache=True, nogil=True)
+def delay_residuals(cmd_t, cmd_x, arr_t, meas_x, cand, ms, covered):
+    """Per candidate delay, the mean squared offset-free residual of the measurements against the held commands.
+
+    Parameters
+    ----------
+    cmd_t: (n,) s increasing, cmd_x: (n, d) m: the commands. arr_t: (m,) s, meas_x: (m, d) m: the
+    measurements. cand: (k,) s, the delays. ms: (k,) m^2 output. covered: (k,) bool output, False
+    where a measurement would show a command older than the oldest.
+    """
+    m, d = meas_x.shape
+    n = cmd_t.shape[0]
+    r = np.empty(m)
+    idx = np.empty(m, np.int64)
+    for c in range(cand.shape[0]):
+        ok = True
+        for i in range(m):  # the last command sent at or before arr_t[i] - cand[c] (a bisection; -1: none)
+            q = arr_t[i] - cand[c]
+            lo, hi = 0, n
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if cmd_t[mid] <= q:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            idx[i] = lo - 1
+            if lo == 0:
+                ok = False
+        covered[c] = ok
+        total = 0.0
+        for j in range(d):
+            mean = 0.0
+            for i in range(m):
+                r[i] = meas_x[i, j] - cmd_x[max(idx[i], 0), j]
+                mean += r[i]
+            mean /= m
+            for i in range(m):
+                total += (r[i] - mean) ** 2
+        ms[c] = total / m
+
+
+class _Ring:
+    """The last ``capacity`` (time s, position (d,) m) pairs, in arrays (no per-fit conversion)."""
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self.t = np.empty(capacity)
+        self.x: np.ndarray | None = None
+        self.size = 0
+        self._next = 0
+
+    def clear(self) -> None:
+        self.size = self._next = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def append(self, t: float, x: np.ndarray) -> None:
+        if self.x is None or self.x.shape[1] != x.shape[0]:
+            self.x = np.empty((self.capacity, x.shape[0]))
+            self.size = self._next = 0
+        self.t[self._next] = t
+        self.x[self._next] = x
+        self._next = (self._next + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def ordered(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times (n,), positions (n, d)), oldest first (copies)."""
+        if self.size < self.capacity:
+            return self.t[: self.size].copy(), self.x[: self.size].copy()
+        k = self._next
+        return np.concatenate([self.t[k:], self.t[:k]]), np.concatenate([self.x[k:], self.x[:k]])
 
 
 def fit_lag(cmd_t: np.ndarray, cmd_x: np.ndarray, arr_t: np.ndarray, meas_x: np.ndarray,
@@ -63,18 +138,11 @@ def fit_lag(cmd_t: np.ndarray, cmd_x: np.ndarray, arr_t: np.ndarray, meas_x: np.
     arr_t = np.asarray(arr_t, float)
     meas_x = np.asarray(meas_x, float)
     cand = np.asarray(candidates, float)
-    q = arr_t[None, :] - cand[:, None]  # (k, m): when the command each measurement shows was sent
-    idx = np.searchsorted(cmd_t, q, side="right") - 1
-    covered = np.all(idx >= 0, axis=1)  # a delay reaching before the oldest command cannot be judged
-    if not covered.any():
+    ms = np.empty(len(cand))
+    covered = np.empty(len(cand), np.bool_)
+    delay_residuals(cmd_t, np.ascontiguousarray(cmd_x), arr_t, np.ascontiguousarray(meas_x), cand, ms, covered)
+    if not covered.any():  # a delay reaching before the oldest command cannot be judged
         return None
-    idx = np.clip(idx, 0, None)
-    ms = np.zeros(len(cand))
-    for j in range(cmd_x.shape[1]):  # per coordinate: contiguous (k, m) arrays, several times faster
-        r = meas_x[:, j][None, :] - np.ascontiguousarray(cmd_x[:, j])[idx]
-        r -= r.mean(axis=1)[:, None]
-        ms += np.einsum("km,km->k", r, r)
-    ms /= len(arr_t)
     ms[~covered] = np.inf
     # held commands make the cost flat over a tick: take the middle of the candidates that tie
     ties = np.flatnonzero(ms <= ms.min() * (1 + 1e-9) + 1e-18)
@@ -101,7 +169,7 @@ class LagTracker:
     Parameters
     ----------
     max_lag: s, the longest delay tried. step: s between candidates (half a tick: held commands
-        make a fit good to about a tick, and each fit costs about 0.2 ms at 101 candidates).
+        make a fit good to about a tick; a fit of 100 measurements at 101 candidates is one compiled pass).
     window: measurements per fit. every: measurements between fits.
     min_travel: m the commands must travel over a window. max_rms: m, the largest residual accepted.
     max_sigma: s, the largest standard error accepted. tick: s, the command period.
@@ -118,8 +186,8 @@ class LagTracker:
         self.window, self.every = window, every
         self.min_travel, self.max_rms, self.max_sigma, self.tick = min_travel, max_rms, max_sigma, tick
         # enough commands to cover a window of measurements up to 3 ticks apart, plus max_lag
-        self._cmd: deque[tuple[float, np.ndarray]] = deque(maxlen=3 * window + int(np.ceil(max_lag / tick)) + 16)
-        self._meas: deque[tuple[float, np.ndarray]] = deque(maxlen=window)
+        self._cmd = _Ring(3 * window + int(np.ceil(max_lag / tick)) + 16)
+        self._meas = _Ring(window)
         self._accepted: deque[float] = deque(maxlen=keep)
         self._since = 0
         self.last: LagFit | None = None
@@ -137,23 +205,21 @@ class LagTracker:
         self._cmd.clear()
         self._meas.clear()
         self._since = 0
-        self._cmd.append((t - 10.0 * self.candidates[-1] - 1.0, np.array(position, float)))
+        self._cmd.append(t - 10.0 * self.candidates[-1] - 1.0, np.asarray(position, float))
 
     def command(self, t: float, x: np.ndarray) -> None:
         """Remember the command (d,) m sent at ``t`` s (increasing)."""
-        self._cmd.append((float(t), np.array(x, float)))
+        self._cmd.append(float(t), np.asarray(x, float))
 
     def measured(self, arrival: float, x: np.ndarray) -> LagFit | None:
         """Take a measurement (d,) m that arrived at ``arrival`` s; returns the fit if one was accepted now."""
-        self._meas.append((float(arrival), np.array(x, float)))
+        self._meas.append(float(arrival), np.asarray(x, float))
         self._since += 1
         if len(self._meas) < self.window or self._since < self.every:
             return None
         self._since = 0
-        cmd_t = np.fromiter((c[0] for c in self._cmd), float, len(self._cmd))
-        cmd_x = np.array([c[1] for c in self._cmd])
-        arr_t = np.fromiter((m[0] for m in self._meas), float, len(self._meas))
-        meas_x = np.array([m[1] for m in self._meas])
+        cmd_t, cmd_x = self._cmd.ordered()
+        arr_t, meas_x = self._meas.ordered()
         fit = fit_lag(cmd_t, cmd_x, arr_t, meas_x, self.candidates)
         self.fits += 1
         self.last = fit

@@ -18,6 +18,7 @@ from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.weights import Weights
 from wary.controller.service.frames import TaskFrame
+from wary.controller.service.lag import fit_lag
 from wary.controller.service.perception import ObstacleTracker
 from wary.controller.service.settings import ServiceSettings
 from wary.controller.service.trajectory import reference_at
@@ -76,6 +77,8 @@ class ModelRuntime:
                                 self.limits, probe.build(rp))
         probe.check(sol.X[:, :d])
         probe.world.clearance(0, np.zeros(3), 0)
+        t = np.arange(20) * dt
+        fit_lag(t, np.zeros((20, d)), t + dt, np.zeros((20, d)), np.arange(0.0, 2 * dt, dt))
 
 
 @dataclass(frozen=True)

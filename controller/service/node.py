@@ -40,6 +40,7 @@ import threading
 import time
 from pathlib import Path
 
+from wary.controller.service.compile_watch import CompileWatch
 from wary.controller.service.control import Controller
 from wary.controller.service.figures import LoopFigures
 from wary.controller.service.inbox import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FreshnessOptions, Inbox
@@ -105,11 +106,13 @@ class ServiceNode:
         self._status_pub = None
         self._plan_pub = self._nominal_pub = None
         self._plan_failed = False
+        self.compiles = CompileWatch()  # counts from the end of the warm-up
         t = time.perf_counter()
         codec.typestore()
         # the compiled detections reader loads (or compiles) on its first call: not in the first message's callback
         decode_detection_table(codec.encode_detections(codec.DetectionArray((), 1.0, self.frame_id)))
         self.controller.warm_up()
+        self.compiles.start()
         runtime = self.controller.runtime
         log.info("model %s (%d-D, H=%d, dt=%g s, max_iter %d) ready in %.1f s", self.model_dir, model.dim,
                  runtime.horizon, runtime.dt, runtime.solver.max_iter, time.perf_counter() - t)
@@ -177,6 +180,7 @@ class ServiceNode:
         doc["arm_name"] = self.settings.arm
         doc["model"] = self.model_dir
         doc["model_watch"] = self.watcher.status()
+        doc["compiles"] = self.compiles.summary()
         self._status_seq += 1
         doc["seq"] = self._status_seq
         doc["stamp"] = time.time()
@@ -306,6 +310,7 @@ class ServiceNode:
         """Undeclare everything, stop the planner and watcher threads, close the session (if this node opened it)."""
         self.planner.close()
         self.watcher.close()
+        self.compiles.close()
         for sub in self._subs:
             try:
                 sub.undeclare()

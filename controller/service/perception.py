@@ -32,7 +32,8 @@ itself (counted as ``inline_builds``: the worker has fallen behind).
 
 The status's ``perception`` section (:meth:`ObstacleTracker.summary`) reports, for the message in
 use: the detections it declared (``received``), those read (``read``: at most ``max_detections``),
-``culled``, ``in_solver`` and ``in_check``, and the scene's build time.
+``culled``, ``in_solver`` and ``in_check``, the scene's build time, and ``repeats``: messages whose
+detections were exactly those already in use (a static scene published again), which start no build.
 
 When every solver term is a compiled Gaussian on the centre feature (learned classes are) the
 solver's :class:`~wary.controller.problem.obstacle_set.ObstacleSet` does not depend on the plan and
@@ -376,6 +377,7 @@ class ObstacleTracker:
         self.scene = self.builder.empty()
         self.rebuilds = 0  # scenes swapped in
         self.moves = 0  # kept for the pipeline's change test: scenes are never moved in place
+        self.repeats = 0  # messages whose detections were those of the scene in use: not built again
         self.inline_builds = 0
         self._version = 0
         self._table: DetectionTable | None = None
@@ -412,8 +414,14 @@ class ObstacleTracker:
             hint = PerceptionHint(hint.tool, hint.plan, self._nominal, hint.goal)
         self._hint = hint
         if table is not None:
+            # a static scene published again (a simulator, a tracker holding still objects) is not built
+            # again: the anchor's drift below still asks for a scene around the tool when it moves on
+            same = self._table is not None and self._table.same_detections(table)
             self._table = table
-            self._request(worker, hint)
+            if not same:
+                self._request(worker, hint)
+            else:
+                self.repeats += 1
         new = self._mailbox.take()
         swapped = new is not None and new.version > self.scene.version
         if swapped:
@@ -517,6 +525,7 @@ class ObstacleTracker:
         """The status's ``perception`` section (see the module doc)."""
         s = self.scene
         return {**s.counts, "scene": s.version, "build_ms": round(s.build_ms, 3), "inline_builds": self.inline_builds,
+                "repeats": self.repeats,
                 "max_obstacles": self.builder.max_obstacles}
 
 

@@ -239,6 +239,14 @@ class DetectionTable:
         """How many of the message's detections were not read."""
         return self.total - len(self.labels)
 
+    def same_detections(self, other: DetectionTable) -> bool:
+        """True when ``other`` holds exactly the same detections (labels, ids, boxes, scores, frame), whatever
+        its stamp: a static scene published again."""
+        return (self.labels == other.labels and self.ids == other.ids and self.frame_id == other.frame_id
+                and self.total == other.total and np.array_equal(self.position, other.position)
+                and np.array_equal(self.size, other.size) and np.array_equal(self.orientation, other.orientation)
+                and np.array_equal(self.score, other.score))
+
     @classmethod
     def of(cls, detections, stamp: float = 0.0, frame_id: str = "") -> DetectionTable:
         """The table of :class:`~wary.controller.wire.codec.Detection` objects (tests, scripts)."""

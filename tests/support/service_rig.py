@@ -146,7 +146,11 @@ def raise_if_starved(end: dict, client, before: dict | None) -> None:
 
     The evidence (or its absence) is in the message, and a LoadStall is also a
     :class:`StallEvidence` warning, so that every rerun shows in the test output with its evidence.
+    First of all, the service must have compiled nothing while it ran: a numba kernel its warm-up
+    missed is compiled inside a motion on a fresh install (a second or more), never a load stall.
     """
+    compiles = end.get("compiles", {})
+    assert compiles.get("count") == 0, f"the service compiled numba kernels while running: {compiles}"
     if not stale_stop(end):
         return
     after = client.fresh_sim_status(2.5)
