@@ -69,6 +69,8 @@ RATES = (10.0, 30.0)
 NEAR_PHASES = ((16, 0), (16, 300), (48, 300))  # (near, far), at 10 Hz
 NEAR_LABEL = "chair"
 TICK_PHASES = (("chair", 16, 300), ("marker", 16, 0))  # (label, near, far)
+PERIOD_S = 0.002  # s, the loop's period
+TICK_OFFSETS = (0.03, 0.04)  # m from the nominal: near enough that all 16 terms matter to the plan (in the solver)
 
 
 def scene_ends() -> tuple[np.ndarray, np.ndarray]:
@@ -157,6 +159,19 @@ def run_phase(model_dir: Path, far: list, near: list, rate: float, seconds: floa
     }
 
 
+def paced(loop, seconds: float, until: tuple[str, ...] = ()) -> None:
+    """Step ``loop`` (tests.support.control_loop.Loop) once per period of real time for ``seconds`` s, or until
+    the controller's state is one of ``until``."""
+    t0 = time.perf_counter()
+    for k in range(round(seconds / PERIOD_S)):
+        loop.step()
+        if loop.ctl.state.value in until:
+            return
+        wait = t0 + (k + 1) * PERIOD_S - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+
+
 def tick_phase(model_dir: Path, label: str, n_near: int, n_far: int, rng: np.random.Generator) -> dict:
     """The controller's tick timed in this process (see the module doc), from the scene's start to its goal."""
     from wary.controller.service.control import Controller
@@ -172,10 +187,12 @@ def tick_phase(model_dir: Path, label: str, n_near: int, n_far: int, rng: np.ran
     lim = loop.model.settings.limits
     path = nominal(loop.model, start, goal)
     loop.set_detections([*far_detections(lim.lower, lim.upper, n_far, rng, plane_origin=ORIGIN),
-                         *near_detections(path, n_near, plane_origin=ORIGIN, label=label)])
+                         *near_detections(path, n_near, plane_origin=ORIGIN, label=label, offsets=TICK_OFFSETS)])
     times: list[float] = []
     cpu: list[float] = []
     tick = loop.ctl.tick
+
+    solver: list[int] = []
 
     def timed(inp, now):
         t, c = time.perf_counter(), time.thread_time()
@@ -183,15 +200,21 @@ def tick_phase(model_dir: Path, label: str, n_near: int, n_far: int, rng: np.ran
         if out is not None:
             times.append(time.perf_counter() - t)
             cpu.append(time.thread_time() - c)
+            solver.append(loop.ctl.tracker.terms.count)
         return out
 
     loop.ctl.tick = timed
     try:
-        loop.run(0.05)  # the perception worker's first scene
+        # paced in real time (the clock is the loop's own, the planner and perception threads run at
+        # their real speed): a simulated clock would outrun them
+        paced(loop, 0.05)  # the perception worker's first scene
         loop.send_goal(goal)
-        loop.run(15.0, loop.until_state("holding", "stopped", "fault"))
+        paced(loop, 15.0, ("holding", "stopped", "fault"))
     finally:
         planner.close()
+    if not times:
+        return {"label": label, "near": n_near, "far": n_far, "ticks": 0, "state": loop.ctl.state.value,
+                "reason": loop.ctl.reason}
     t, c = 1000 * np.array(times), 1000 * np.array(cpu)
     summary = loop.ctl.tracker.summary()
     return {"label": label, "near": n_near, "far": n_far, "ticks": int(t.size), "state": loop.ctl.state.value,
@@ -199,6 +222,7 @@ def tick_phase(model_dir: Path, label: str, n_near: int, n_far: int, rng: np.ran
             "compute_p99_ms": round(float(np.percentile(t, 99)), 3), "compute_max_ms": round(float(t.max()), 3),
             "cpu_p50_ms": round(float(np.median(c)), 3), "cpu_p99_ms": round(float(np.percentile(c, 99)), 3),
             "period_ms": 1000 * loop.ctl.settings.period, "in_solver": summary["in_solver"],
+            "in_solver_max": int(max(solver)), "ticks_with_16_in_solver": int(sum(k >= 16 for k in solver)),
             "in_check": summary["in_check"], "static_terms": loop.ctl.tracker.static,
             "loadavg_1min": round(os.getloadavg()[0], 2)}
 

@@ -33,6 +33,9 @@ to the obstacles near the tool, not to the scene's (the tree's query is logarith
 Contacts are found exactly as before, and so is the minimum clearance whenever it is within
 ``clearance_range``: an obstacle that comes that close has its sphere in the box. A minimum beyond it
 is that of the near obstacles, or infinite with none near: in either case more than the range.
+With at most :data:`SMALL_SCENE` checked obstacles the tree is not asked: bounding all of them in the
+compiled pass costs less than the tree's query from Python (0.1-0.15 ms), and the minimum clearance
+is then exact at any distance.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ TIP = 0
 SHAFT = 1
 PART_NAMES = ("tip", "shaft")
 CLEARANCE_RANGE = 0.1  # m: the check's minimum clearance is exact up to this (see the module doc)
+SMALL_SCENE = 32  # checked obstacles up to which every one is bounded, without the broad phase's tree
 
 
 @dataclass(frozen=True)
@@ -167,6 +171,7 @@ class CollisionWorld:
         self._half = np.array([s.half_extents for s in self.shapes], float).reshape(n, 3)
         # per part, per obstacle: answered in closed form (exact) instead of by FCL
         self._closed = [_exact_in_closed_form(s) for s in self.shapes]
+        self._checked_rows = np.flatnonzero(self.checked).astype(np.int64)
         self._broad: fcl.DynamicAABBTreeCollisionManager | None = None
         self._spheres: list[fcl.CollisionObject] = []
 
@@ -269,7 +274,7 @@ class CollisionWorld:
     def check(self, positions: np.ndarray) -> HorizonCheck:
         """Check a planned horizon of tool positions (H+1, d), m: first colliding step and minimum clearance."""
         P = embed(check_array("positions", positions, (None, self.dim)))
-        near = self.near(P) if len(self.shapes) else np.zeros(0, np.int64)
+        near = self._checked_rows if self._checked_rows.shape[0] <= SMALL_SCENE else self.near(P)
         if near.shape[0] == 0:
             return HorizonCheck(None, None, np.inf, -1, -1, "tip", 0)
         lb = self._bounds(P, near)

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from wary.controller.base.checks import check_array, check_dim
 from wary.controller.base.errors import WaryError
+from wary.controller.geometry.clearance import KIND_CODES
 from wary.controller.geometry.collision import CollisionWorld, HorizonCheck, ToolModel
 from wary.controller.geometry.features import (
     NearestPoints,
@@ -38,6 +39,7 @@ from wary.controller.geometry.features import (
     way_round,
 )
 from wary.controller.geometry.shapes import embed, rotation_of
+from wary.controller.geometry.surface_anchors import FEATURE_CODES, SURFACE, primitive_anchors
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.path_frame import path_frames, to_world
 from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC
@@ -174,6 +176,15 @@ class HorizonObstacles:
             [influence_radius(t.kind, t.weight, t.precision, t.margin) for t in self.terms], float
         )
         self.nearest = NearestPoints(self.shapes)
+        # the surface and radial features of primitives: one compiled pass per build (surface_anchors)
+        self._primitive = np.array([not c and sh.kind != "mesh" for c, sh in
+                                    zip(self.centre_feature, self.shapes, strict=True)], bool)
+        self._primitive_rows = np.flatnonzero(self._primitive).astype(np.int64)
+        self._kind_codes = np.array([KIND_CODES.get(sh.kind, -1) for sh in self.shapes], np.int64)
+        self._dims = np.array([sh.dims for sh in self.shapes], float).reshape(n, 3)
+        self._centres = np.array([sh.centre for sh in self.shapes], float).reshape(n, 3)
+        self._axes = np.array([np.eye(3) if r is None else r for r in self.rotations], float).reshape(n, 3, 3)
+        self._feature_codes = np.array([FEATURE_CODES.get(f, SURFACE) for f in self.feature], np.int64)
         # the nominal's direction where it passes each object and the way round it (set by orient):
         # the surface feature's tie-break for a face met head-on (features.tiebreak_anchors)
         self.along = np.zeros((n, 3))
@@ -199,6 +210,7 @@ class HorizonObstacles:
         self.shapes[index] = shape
         self.obstacles[index] = replace(self.obstacles[index], position=pos)
         self.nearest.shapes[index] = shape
+        self._centres[index] = shape.centre
         self.world.move(index, shape.centre)
         self._prev_anchors = None  # anchors of the old place must not linger
 
@@ -241,8 +253,14 @@ class HorizonObstacles:
         per_mesh = max(1, self.fcl_budget // max(1, len(meshes)))
         calls = 0
         centres = self.centre_anchors()
+        if self._primitive_rows.shape[0]:
+            near = np.empty((H1, n, 3))
+            primitive_anchors(np.ascontiguousarray(P, float), self._primitive_rows, self._kind_codes, self._dims,
+                              self._centres, self._axes, self._feature_codes, self.along, self.side, near)
         for o in range(n):
-            if self.centre_feature[o]:
+            if self._primitive[o]:
+                a = near[:, o]
+            elif self.centre_feature[o]:
                 a = np.broadcast_to(embed(centres[o]), (H1, 3))
                 if self.catch[o] > 0:  # push: the nearest point of the segment across the path
                     e2 = embed(self.frames[o][:, 1])
