@@ -138,7 +138,12 @@ def rotation_of(quaternion: np.ndarray, tolerance: float = 1e-3) -> np.ndarray |
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > tolerance:
         raise ValueError(f"orientation: not a unit quaternion (norm {norm:.6g})")
-    R = Rotation.from_quat(q / norm).as_matrix()
+    q = q / norm
+    if max(abs(q[0]), abs(q[1]), abs(q[2])) <= 2e-13:
+        # the identity (what most detectors send for an axis-aligned box): R within 1e-12 of I, no scipy call
+        # (a scene build meets hundreds of them)
+        return None
+    R = Rotation.from_quat(q).as_matrix()
     return None if np.allclose(R, np.eye(3), atol=1e-12) else R
 
 
