@@ -68,9 +68,7 @@ def pytest_collection_modifyitems(items):
     after the unit tests, one at a time). Tests marked ``slow`` (a wheel built and installed, whole bags
     recorded, kill -9 campaigns: a minute or more each, or their guarantee held again by a quicker test)
     run only with ``WARY_SLOW_TESTS=1`` (``make test-all``), so that ``make test`` stays under 10 minutes
-    on a 2-core machine. Known problem, open: test_service_faults and test_spatial_run are in that tier
-    because on a fresh clone (numba's cache cold) their motions end in stale-state or tracking-error stops
-    the simulator's counters do not explain, while on a warm cache they pass; run them with make test-all."""
+    on a 2-core machine."""
     slow = os.environ.get("WARY_SLOW_TESTS") == "1"
     skip = pytest.mark.skip(reason="slow: runs with WARY_SLOW_TESTS=1 (make test-all)")
     for item in items:

@@ -35,9 +35,7 @@ from wary.sim.launch import SimProcess
 from tests.support.fault_proxy import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FaultProxy
 from tests.support.service_rig import NEVER_RERUN, ORIGIN, RERUN_ON_STALL, Rig, nominal_path, raise_if_starved
 
-# slow: 70 s; on a fresh clone (cold numba cache) its motions end in stale/tracking stops, on a warm one
-# they pass: see tests/conftest.py
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+pytestmark = pytest.mark.integration
 
 NS = "relay"
 OBST = "test/obstacles"
@@ -329,6 +327,12 @@ def test_a_model_replaced_while_moving_is_used_from_the_next_goal(rig):
     c.publish_obstacles([])
     start, goal = np.array([0.0, 0.0]), np.array([0.15, 0.10])
     rig.ready_at(start)
+    if c.fresh_status()["model_loaded"]["digest"] != digest(rig.model_dir):
+        # a rerun after the first attempt wrote the slower model but never installed it: the original back
+        shutil.rmtree(rig.model_dir)
+        shutil.copytree(rig.source_model_dir, rig.model_dir)
+        assert wait_until(lambda: c.status["model_watch"]["on_disk"] == "loaded" and not c.status["model_pending"],
+                          5), c.status["model_watch"]
     old = read_model(rig.model_dir)
     old_digest = c.fresh_status()["model_loaded"]["digest"]
     assert old_digest == digest(rig.model_dir)

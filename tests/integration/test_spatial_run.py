@@ -27,8 +27,7 @@ from wary.sim.launch import SimProcess
 from tests.support.paths import SPATIAL
 from tests.support.service_rig import RERUN_ON_STALL, raise_if_starved
 
-# slow: 45 s; fails on a fresh clone (cold numba cache) as test_service_faults does
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+pytestmark = pytest.mark.integration
 
 
 def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
