@@ -14,6 +14,7 @@ feature: surface           # optional: surface (default), radial, centre or push
 collision_check: true      # optional: false for objects the robot is meant to touch
 standoff: 0.0              # optional, m, with feature centre or push: aim this far behind the object
 catch: 0.0                 # optional, m, with feature push: half-width of the line behind it
+instrument: false          # optional, with feature centre: in 3-D the term acts on the whole instrument
 ```
 
 Geometry is expressed in the object's frame: its own axes (the detection's orientation; the arm
@@ -45,6 +46,14 @@ nearest point to the tool (linearised once per control step at the previous plan
 ``catch`` of the object's line is pulled only onto the line behind the object, not sideways: a
 brush holds a crumb anywhere along its face, and an attraction that kept centring the tool on a
 crumb that the brush drags sideways (friction) would chase it across the table.
+
+``instrument: true`` (``feature: centre``, 3-D tasks) evaluates a repelling term at the point of the
+instrument nearest the object's centre (the shaft from the remote centre of motion to the tip), not at
+the tip: for tall objects the shaft would pass through while the tip passes below. ``wary learn``
+learns such a class with the same term. It is off by default: a demonstrator who keeps the tip away
+from an object teaches a tip term, and the learned tip terms of the shipped 3-D example fit it better
+(two of its held-out scenes at 0.43-0.56x the steering baseline's error with instrument terms, against
+0.21-0.38x at the tip).
 """
 
 from __future__ import annotations
@@ -110,9 +119,12 @@ class ClassSpec(BaseModel):
     collision_check: bool = True
     standoff: float = Field(default=0.0, ge=0, le=0.5)
     catch: float = Field(default=0.0, ge=0, le=0.5)
+    instrument: bool = False
 
     @model_validator(mode="after")
     def _standoff_needs_centre(self) -> ClassSpec:
+        if self.instrument and self.feature != "centre":
+            raise ValueError(f"instrument: only for feature centre (this class has feature {self.feature})")
         if self.standoff > 0 and self.feature not in ("centre", "push"):
             raise ValueError(f"standoff: only for feature centre or push (this class has feature {self.feature})")
         if self.catch > 0 and self.feature != "push":

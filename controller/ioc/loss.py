@@ -24,7 +24,7 @@ from wary.controller.ioc.params import ParamLayout
 from wary.controller.model.types import ClassParams, ControllerSettings
 from wary.controller.mpc.closed_loop import run_static
 from wary.controller.problem.path_frame import to_world
-from wary.controller.problem.reward import KIND_GAUSSIAN
+from wary.controller.problem.reward import KIND_GAUSSIAN, SHAFT_FLAG
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,7 @@ class DemoProblem:
     frames: np.ndarray | None = None
     tracks: np.ndarray | None = None
     track_frames: np.ndarray | None = None
+    instrument: tuple[bool, ...] | None = None
 
     @property
     def n_steps(self) -> int:
@@ -96,6 +97,15 @@ def _obstacle_arrays(problem: DemoProblem, layout: ParamLayout, theta: np.ndarra
     return weight, prec, dW, dP
 
 
+def term_kinds(weight: np.ndarray, dim: int, instrument: tuple[bool, ...] | None) -> np.ndarray:
+    """The kind codes (n,) of the learned classes' terms: Gaussians on the centre; in 3-D, those of classes
+    with ``instrument: true`` that repel act at the instrument's point nearest the centre (``SHAFT_FLAG``),
+    as the controller evaluates them (``HorizonObstacles``)."""
+    w = np.asarray(weight, float)
+    shaft = (dim == 3) & (w > 0) & np.asarray(instrument if instrument is not None else [False] * w.shape[0], bool)
+    return np.where(shaft, KIND_GAUSSIAN | SHAFT_FLAG, KIND_GAUSSIAN).astype(np.int64)
+
+
 def simulate(problem: DemoProblem, settings: ControllerSettings, layout: ParamLayout, theta: np.ndarray,
              q_default: np.ndarray, fixed: dict[str, ClassParams] | None = None,
              signs: dict[str, float] | None = None, derivs: bool = False):
@@ -108,7 +118,7 @@ def simulate(problem: DemoProblem, settings: ControllerSettings, layout: ParamLa
     return run_static(
         problem.s0, problem.ref_p, problem.ref_v, problem.n_steps,
         horizon=settings.horizon, dt=settings.dt, weights=settings.weights(q), limits=settings.limits,
-        kind=np.full(n, KIND_GAUSSIAN), weight=weight, precision=prec, margin=np.zeros(n),
+        kind=term_kinds(weight, layout.dim, problem.instrument), weight=weight, precision=prec, margin=np.zeros(n),
         positions=problem.positions if problem.tracks is None else problem.tracks,
         max_iter=settings.max_iter, tol=settings.tol,
         param_derivs=(layout.q_derivatives(theta), dW, dP) if derivs else None,

@@ -89,8 +89,10 @@ def settings_for(demos: list[Demonstration], options: LearnOptions) -> Controlle
                               options.qv, options.ra)
 
 
-def demo_problem(demo: Demonstration, skill, settings: ControllerSettings) -> DemoProblem:
-    """One demonstration as an IOC data point (start, goal and duration from the demonstration)."""
+def demo_problem(demo: Demonstration, skill, settings: ControllerSettings,
+                 instrument: frozenset[str] = frozenset()) -> DemoProblem:
+    """One demonstration as an IOC data point (start, goal and duration from the demonstration);
+    ``instrument``: the classes whose terms act on the whole instrument (``instrument: true``)."""
     dt = settings.dt
     t = demo.t - demo.t[0]
     n_steps = int(np.floor(t[-1] / dt + 1e-9))
@@ -107,7 +109,7 @@ def demo_problem(demo: Demonstration, skill, settings: ControllerSettings) -> De
                            else demo.motion(o).at(at, positions[o]) for o in range(len(classes))], axis=1)
         track_frames = np.stack([path_frames(ref.x, p) for p in tracks])
     return DemoProblem(demo.name, s0, ref.x, ref.v, target, classes, positions, path_frames(ref.x, positions),
-                       tracks, track_frames)
+                       tracks, track_frames, tuple(c in instrument for c in classes))
 
 
 def min_clearance(path: np.ndarray, position: np.ndarray) -> float:
@@ -226,7 +228,8 @@ def learn(demos: list[Demonstration], options: LearnOptions | None = None,
     settings = settings_for(demos, options)
     d = demos[0].dim
     q = np.full(d, options.q)
-    problems = [demo_problem(dm, skill, settings) for dm in demos if not dm.is_nominal]
+    instrument = frozenset(c for c in classes if catalogue.resolve(c).spec.instrument)
+    problems = [demo_problem(dm, skill, settings, instrument) for dm in demos if not dm.is_nominal]
     signs = response_signs(problems, classes, options.attract)
     standoffs = dict(options.standoff) if options.standoff is not None else catalogue_standoffs(classes, class_dirs)
     standoffs = {c: float(standoffs.get(c, 0.0)) for c in classes}

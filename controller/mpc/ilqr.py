@@ -19,7 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from wary.controller.problem.reward import PARTS_HESSIANS, PARTS_VALUE, obstacle_term_parts
+from wary.controller.problem.reward import PARTS_HESSIANS, PARTS_VALUE, SHAFT_FLAG, obstacle_term_parts
+from wary.controller.problem.shaft import shaft_term_parts
+
+STAGE_WORK = 11  # (d, d) slabs of stage_cost's work buffer: 4 of its own, 7 for a shaft term (d = 3)
 
 
 @njit(cache=True)
@@ -151,7 +154,9 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
     ``PARTS_HESSIANS``): the value alone (a rollout), also the gradient ``lx`` (2d,) (L-BFGS), also
     the Hessian ``lxx`` (2d, 2d) (the Riccati pass): exact where the position block stays positive
     definite, else the per-term PSD surrogates. Every obstacle term is weighted by ``fade[h]`` (the
-    arrival fade, (H+1,)). ``wv`` (3, d) and ``wm`` (4, d, d) are work buffers.
+    arrival fade, (H+1,)). ``wv`` (3, d) and ``wm`` (STAGE_WORK, d, d) are work buffers. A term whose
+    kind has :data:`~wary.controller.problem.reward.SHAFT_FLAG` (3-D) is evaluated on the instrument's
+    shaft point nearest its anchor (:func:`~wary.controller.problem.shaft.shaft_term_parts`).
     """
     d = ref_p.shape[1]
     grad = parts != PARTS_VALUE
@@ -196,7 +201,11 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
                 for j in range(d):
                     He[i, j] = 0.0
                     Hp[i, j] = 0.0
-        c += a * obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g, He, Hp, pf)
+        if kind[o] >= SHAFT_FLAG:  # at the shaft's point nearest the anchor (3-D; problem/shaft.py)
+            c += a * shaft_term_parts(kind, weight, prec, margin, qg, qH, o, h, s[:3], anchors[h, o], parts,
+                                      g, He, Hp, wm[4:])
+        else:
+            c += a * obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g, He, Hp, pf)
         if grad:
             for i in range(d):
                 lx[i] += a * g[i]
@@ -217,8 +226,8 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
 
 @njit(cache=True)
 def stage_work(d):
-    """Work buffers of :func:`stage_cost` for dimension ``d``: (3, d) and (4, d, d)."""
-    return np.zeros((3, d)), np.zeros((4, d, d))
+    """Work buffers of :func:`stage_cost` for dimension ``d``: (3, d) and (STAGE_WORK, d, d)."""
+    return np.zeros((3, d)), np.zeros((STAGE_WORK, d, d))
 
 
 @njit(cache=True)
@@ -256,7 +265,7 @@ def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
     """Clamped rollout ``a_h = clamp(Uref_h + alpha k_h + K_h (s_h - Xref_h))``; returns its cost.
 
     With ``use_feedback`` False it only clamps and rolls out ``Uref``. ``work_d`` (5, d) and
-    ``work_m`` (4, d, d) are work buffers.
+    ``work_m`` (STAGE_WORK, d, d) are work buffers.
     """
     H, d = U_out.shape
     n = 2 * d
@@ -511,7 +520,7 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
                   kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work, work_m):
     """Riccati recursion with a box QP per stage; fills K (H, d, 2d) and kff (H, d).
 
-    ``work`` (5, d) and ``work_m`` (4, d, d) are work buffers.
+    ``work`` (5, d) and ``work_m`` (STAGE_WORK, d, d) are work buffers.
 
     Returns (ok, dV1, dV2): ok is False if a stage Hessian is not positive definite.
     """
@@ -601,7 +610,7 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     Xn = np.zeros_like(X)
     Un = np.zeros_like(U)
     work = np.zeros((5, d))
-    work_m = np.zeros((4, d, d))
+    work_m = np.zeros((STAGE_WORK, d, d))
     X[:, :] = 0.0
     J = rollout(s0, K, kff, X, U0, 0.0, dt, acc, vel, lower, upper, ref_p, ref_v,
                 Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, X, U, False, work, work_m)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from scipy.optimize import minimize
-from wary.controller.mpc.ilqr import rollout, stage_cost
+from wary.controller.mpc.ilqr import STAGE_WORK, rollout, stage_cost
 from wary.controller.mpc.solution import Solution
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
@@ -35,7 +35,7 @@ def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, 
     X[0] = s0
     lx = np.empty(n)
     wv = np.empty((3, d))
-    wm = np.empty((4, d, d))
+    wm = np.zeros((STAGE_WORK, d, d))
     J = 0.0
     for h in range(H):
         for i in range(d):
@@ -129,5 +129,5 @@ class LBFGSSolver:
                        self.dt, limits.acc, limits.vel, limits.lower, limits.upper, ref_p, ref_v,
                        weights.Q, weights.Qv, weights.Ra, obstacles.kind, obstacles.weight,
                        obstacles.precision, obstacles.margin, obstacles.anchors, obstacles.quad_g,
-                       obstacles.quad_H, obstacles.fade, X, U, False, work, np.zeros((4, d, d)))
+                       obstacles.quad_H, obstacles.fade, X, U, False, work, np.zeros((STAGE_WORK, d, d)))
         return Solution(X, U, float(cost), int(res.nit))

@@ -24,7 +24,33 @@ from wary.controller.mpc.ilqr import (
     value_linear,
     value_update,
 )
-from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, gaussian_grad_param_derivative, obstacle_term_h
+from wary.controller.problem.reward import (
+    KIND_GAUSSIAN,
+    KIND_KEEPOUT,
+    KIND_MASK,
+    SHAFT_FLAG,
+    gaussian_grad_param_derivative,
+    obstacle_term_h,
+)
+from wary.controller.problem.shaft import shaft_point
+
+
+@njit(cache=True, inline="always")
+def _q_curvature(x, an, g, i, j):
+    """``sum_k g_k d2 q_k / dx_i dx_j`` for the shaft point ``q = (a . x) x / (x . x)`` nearest ``a`` (inside
+    the shaft, 0 < t* < 1); ``g`` (3,) the term's gradient in ``q``."""
+    s = an[0] * x[0] + an[1] * x[1] + an[2] * x[2]
+    n = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+    out = 0.0
+    for k in range(3):
+        dki = 1.0 if k == i else 0.0
+        dkj = 1.0 if k == j else 0.0
+        dij = 1.0 if i == j else 0.0
+        d2 = (an[i] * dkj + an[j] * dki) / n - 2.0 * (an[i] * x[k] + s * dki) * x[j] / (n * n) \
+            - 2.0 * (an[j] * x[k] * x[i] + s * dkj * x[i] + s * x[k] * dij) / (n * n) \
+            + 8.0 * s * x[k] * x[i] * x[j] / (n * n * n)
+        out += g[k] * d2
+    return out
 
 
 @njit(cache=True)
@@ -55,19 +81,45 @@ def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, fade, d
     dummy2 = np.zeros((d, d))
     a = fade[h]
     n_obs = kind.shape[0] if a > 0.0 else 0
+    q = np.empty(3)
+    J = np.empty((3, 3))
     for o in range(n_obs):
-        for i in range(d):
-            f[i] = s[i] - anchors[h, o, i]
+        shaft = kind[o] >= SHAFT_FLAG and d == 3
+        t_star = 0.0
+        if shaft:  # the term at the shaft's point q(x) nearest the anchor: chain rule through J = dq/dx
+            t_star = shaft_point(s[:3], anchors[h, o], q, J)
+            for i in range(d):
+                f[i] = q[i] - anchors[h, o, i]
+        else:
+            for i in range(d):
+                f[i] = s[i] - anchors[h, o, i]
         g[:] = 0.0
         Hs[:, :] = 0.0
-        obstacle_term_h(kind[o], weight[o], prec[o], margin[o], f, dummy, dummy2, g, Hs, True)
+        base = kind[o] & KIND_MASK
+        obstacle_term_h(base, weight[o], prec[o], margin[o], f, dummy, dummy2, g, Hs, True)
         gt[:, :] = 0.0
-        if kind[o] == KIND_GAUSSIAN:
+        if base == KIND_GAUSSIAN:
             gaussian_grad_param_derivative(weight[o], prec[o], f, dW[o], dP[o], gt)
-        elif kind[o] == KIND_KEEPOUT and weight[o] != 0.0:
+        elif base == KIND_KEEPOUT and weight[o] != 0.0:
             for p in range(n_par):
                 for i in range(d):
                     gt[i, p] = g[i] * dW[o, p] / weight[o]
+        if shaft:  # J^T Hs J plus g . d2q/dx2 (the exact Hessian: q curves inside the shaft), and J^T gt
+            for i in range(3):
+                for j in range(3):
+                    acc = 0.0
+                    for k in range(3):
+                        for m in range(3):
+                            acc += J[k, i] * Hs[k, m] * J[m, j]
+                    if 0.0 < t_star < 1.0:
+                        acc += _q_curvature(s[:3], anchors[h, o], g, i, j)
+                    lxx[i, j] += a * acc
+                for p in range(n_par):
+                    acc = 0.0
+                    for k in range(3):
+                        acc += J[k, i] * gt[k, p]
+                    lxt[i, p] += a * acc
+            continue
         for i in range(d):
             for j in range(d):
                 lxx[i, j] += a * Hs[i, j]

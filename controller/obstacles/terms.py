@@ -42,7 +42,7 @@ from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.geometry.surface_anchors import FEATURE_CODES, SURFACE, primitive_anchors
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.path_frame import path_frames, to_world
-from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC
+from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC, SHAFT_FLAG
 
 if TYPE_CHECKING:
     from wary.obstacle_classes.catalogue import ClassCatalogue
@@ -120,7 +120,10 @@ class HorizonObstacles:
     dim: 2 or 3, the task's dimension.
     horizon: H; :meth:`build` takes H+1 predicted positions.
     fcl_budget: the most FCL queries per control step for mesh features (shared by all meshes).
-    tool: the tool's collision geometry, for :meth:`check`.
+    tool: the tool's collision geometry, for :meth:`check`; in 3-D with its shaft, the repelling centre terms
+        of classes with ``instrument: true`` are evaluated at the instrument's point nearest the object's
+        centre (``SHAFT_FLAG``).
+    shaft_terms: False keeps every 3-D term at the tip (the tip-only problem, for comparison).
     use_detected_size: let a detected bounding box give shape to classes without geometry.
     """
 
@@ -134,6 +137,7 @@ class HorizonObstacles:
         fcl_budget: int = 24,
         tool: ToolModel | None = None,
         use_detected_size: bool = True,
+        shaft_terms: bool = True,
     ):
         self.dim = check_dim("dim", dim)
         self.horizon = int(horizon)
@@ -192,7 +196,18 @@ class HorizonObstacles:
         self._prev_anchors: np.ndarray | None = None  # the last build's anchors (H+1, n, d), for _relaxed
         margins = np.array([e.spec.safety_margin for e in self.entries], float)
         checked = np.array([e.spec.collision_check for e in self.entries], bool)
-        self.world = CollisionWorld(self.shapes, margins, tool or ToolModel(), dim, checked=checked)
+        tool = tool or ToolModel()
+        self.world = CollisionWorld(self.shapes, margins, tool, dim, checked=checked)
+        # At the shaft (a class with instrument: true): a repelling term on the object's centre, whose anchor is
+        # a fixed point, so that the instrument's point nearest it is well defined. A surface or radial feature's anchor
+        # is the geometry's point nearest the tip (linearised at the tip every tick) and a push anchor follows
+        # the tip across the path: those stay at the tip, as do attracting terms (what should reach the object
+        # is the tip) and plugins' quadratic models (linearised in the tip's feature).
+        instrument = np.array([e.spec.instrument and f == "centre" for e, f in zip(self.entries, self.feature,
+                                                                                    strict=True)], bool)
+        self.shaft_aware = ((dim == 3 and tool.shaft and shaft_terms) & instrument & (self.weight > 0)
+                            & (self.kind != KIND_QUADRATIC))
+        self.set_kind = np.where(self.shaft_aware, self.kind | SHAFT_FLAG, self.kind).astype(np.int64)
         self.fcl_calls = 0
 
     @property
@@ -293,7 +308,7 @@ class HorizonObstacles:
             quad_H[:, o] = psd_project(Hq)
         self.fcl_calls = calls
         anchors = self._relaxed(anchors, shift)
-        return ObstacleSet(self.kind, self.weight, self.precision, self.margin, anchors, quad_g, quad_H)
+        return ObstacleSet(self.set_kind, self.weight, self.precision, self.margin, anchors, quad_g, quad_H)
 
     def _relaxed(self, anchors: np.ndarray, shift: float | None) -> np.ndarray:
         """The shape-aware anchors (H+1, n, d) blended with the previous build's, advanced by ``shift`` steps.

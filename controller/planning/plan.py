@@ -171,7 +171,7 @@ def plan(model: Model, scene: Scene, catalogue: ClassCatalogue, *, scene_file: s
     static = all(f == "centre" for f in horizon.feature) and not np.any(horizon.kind == KIND_QUADRATIC)
     if static:
         traj = run_static(s0, nominal.x, nominal.v, n_steps, horizon=s.horizon, dt=dt, weights=weights,
-                          limits=s.limits, kind=horizon.kind, weight=horizon.weight, precision=horizon.precision,
+                          limits=s.limits, kind=horizon.set_kind, weight=horizon.weight, precision=horizon.precision,
                           margin=horizon.margin, positions=horizon.centre_anchors(), max_iter=s.max_iter, tol=s.tol,
                           fade=fade, until=until)
     else:

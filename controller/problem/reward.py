@@ -31,6 +31,10 @@ KIND_KEEPOUT = 1
 KIND_QUADRATIC = 2
 
 KIND_NAMES = {"gaussian": KIND_GAUSSIAN, "keepout": KIND_KEEPOUT, "quadratic": KIND_QUADRATIC}
+# An ObstacleSet's kind code with this bit set is evaluated on the instrument's shaft point nearest the
+# anchor, not at the tip (3-D only: wary.controller.problem.shaft); the term itself is ``kind & KIND_MASK``.
+SHAFT_FLAG = 8
+KIND_MASK = 7
 
 
 @njit(cache=True)
@@ -62,6 +66,7 @@ def obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, exact):
     indefinite) second derivative, used for implicit differentiation at a converged plan.
     """
     d = f.shape[0]
+    kind = kind & KIND_MASK
     if kind == KIND_GAUSSIAN:
         # P f is recomputed where it is needed instead of kept in an array: this runs for every
         # obstacle at every horizon step of every rollout, where an allocation costs more than d^2
@@ -145,7 +150,8 @@ def obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g_ou
     """
     d = f.shape[0]
     weight_o = weight[o]
-    if kind[o] == KIND_GAUSSIAN:
+    kind_o = kind[o] & KIND_MASK
+    if kind_o == KIND_GAUSSIAN:
         s = 0.0
         for i in range(d):
             acc = 0.0
@@ -172,7 +178,7 @@ def obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g_ou
                     for j in range(d):
                         Hp_out[i, j] += -2.0 * e * prec[o, i, j]
         return e
-    if kind[o] == KIND_KEEPOUT:
+    if kind_o == KIND_KEEPOUT:
         r2 = 0.0
         for i in range(d):
             r2 += f[i] * f[i]

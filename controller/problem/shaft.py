@@ -68,7 +68,7 @@ def shaft_term_parts(kind, weight, prec, margin, qg, qH, o, h, x, anchor, parts,
 
     Adds the gradient with respect to the tip (3,) into ``g_out`` (``parts`` >= PARTS_GRADIENT) and
     ``J^T He J``, ``J^T Hp J`` (3, 3) into ``He_out``, ``Hp_out`` (PARTS_HESSIANS); returns the value.
-    The arrays are an ObstacleSet's, as for ``obstacle_term_parts``. ``work`` (8, 3, 3) is scratch.
+    The arrays are an ObstacleSet's, as for ``obstacle_term_parts``. ``work`` (7, 3, 3) is scratch.
     """
     q = work[0, 0]
     f = work[0, 1]
@@ -126,7 +126,7 @@ def shaft_terms(obstacles, h: int, x: np.ndarray, parts: int = PARTS_HESSIANS):
     if obstacles.anchors.shape[-1] != 3:
         raise ValueError("shaft_terms: a planar task has no shaft (the obstacle set is not 3-D)")
     g, He, Hp = np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3))
-    work = np.zeros((8, 3, 3))
+    work = np.zeros((7, 3, 3))
     val = 0.0
     for o in range(obstacles.kind.shape[0]):
         val += shaft_term_parts(obstacles.kind, obstacles.weight, obstacles.precision, obstacles.margin,
