@@ -53,7 +53,7 @@ from wary.obstacle_classes.schema import (
 log = logging.getLogger(__name__)
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
-INHERITED_KEYS = ("geometry", "safety_margin", "feature", "collision_check", "standoff", "catch")
+INHERITED_KEYS = ("geometry", "safety_margin", "feature", "collision_check", "standoff", "catch", "instrument")
 
 
 @dataclass(frozen=True)

@@ -111,3 +111,40 @@ def test_residual_jacobian_matches_finite_differences():
         fd = (residuals(probs, SETTINGS, LAYOUT, theta + e, Q) - residuals(probs, SETTINGS, LAYOUT, theta - e, Q))
         fd /= 2 * eps
         assert np.linalg.norm(J[:, j] - fd) <= 0.05 * np.linalg.norm(fd) + 1e-9
+
+
+SETTINGS_3D = ControllerSettings(20, 0.02, 10, 1e-6,
+                                 Limits.uniform(3, 5.0, 0.3, [-0.1, -0.1, -0.25], [0.3, 0.3, -0.05]), 10.0, 1e-3)
+LAYOUT_3D = ParamLayout(3, ("pole",))
+
+
+def instrument_problems(instrument: bool) -> list[DemoProblem]:
+    """3-D reaches at z = -0.15 m past an object above the path, beside the shaft (the RCM is the origin)."""
+    out = []
+    for i, (gy, side) in enumerate(((0.10, 1.0), (0.08, -1.0))):
+        start, goal = np.array([0.0, 0.0, -0.15]), np.array([0.15, gy, -0.15])
+        rp2, rv2 = nominal(start[:2], goal[:2], 2.0)
+        rp = np.column_stack([rp2, np.full(len(rp2), -0.15)])
+        rv = np.column_stack([rv2, np.zeros(len(rv2))])
+        k = len(rp) // 2
+        pos = 0.6 * rp[k] + side * np.array([0.006, -0.004, 0.0])
+        out.append(DemoProblem(f"p{i}", np.r_[start, 0, 0, 0], rp, rv, rp.copy(), ("pole",), pos[None],
+                               path_frames(rp, pos[None]), instrument=(instrument,)))
+    return out
+
+
+def test_an_instrument_class_is_learned_with_its_term_at_the_shaft_and_exact_jacobians():
+    theta = LAYOUT_3D.pack({"pole": ClassParams(20.0, np.diag([0.02**2, 0.015**2, 0.02**2]))})
+    shaft = instrument_problems(True)
+    tip = instrument_problems(False)
+    r_shaft, J = residuals(shaft, SETTINGS_3D, LAYOUT_3D, theta, np.full(3, 1e4), jacobian=True)
+    r_tip = residuals(tip, SETTINGS_3D, LAYOUT_3D, theta, np.full(3, 1e4))
+    # the object is 6 cm above the tip's path: only the shaft feels it
+    assert np.abs(r_shaft - r_tip).max() > 1e-3
+    eps = 1e-6
+    for j in range(LAYOUT_3D.size):
+        e = np.zeros(LAYOUT_3D.size)
+        e[j] = eps
+        fd = (residuals(shaft, SETTINGS_3D, LAYOUT_3D, theta + e, np.full(3, 1e4))
+              - residuals(shaft, SETTINGS_3D, LAYOUT_3D, theta - e, np.full(3, 1e4))) / (2 * eps)
+        assert np.linalg.norm(J[:, j] - fd) <= 0.05 * np.linalg.norm(fd) + 1e-9

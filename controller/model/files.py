@@ -116,7 +116,7 @@ class SkillFile(BaseModel):
 
 #: The keys of a class definition besides its reward that a learned class file may carry
 #: (``Model.class_keys``), in the order they are written.
-CARRIED_KEYS = ("geometry", "safety_margin", "collision_check", "catch")
+CARRIED_KEYS = ("geometry", "safety_margin", "collision_check", "catch", "instrument")
 
 
 def class_document(name: str, params: ClassParams, standoff: float = 0.0, feature: str = "centre",
