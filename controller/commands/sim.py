@@ -21,6 +21,9 @@ def add_parser(sub) -> None:
         (or u/j) move the tool, h homes, e/d enable/disable.
         """)
     p.add_argument("--scene", metavar="FILE", help="scene YAML: obstacles, walls, start, goal, plane_origin")
+    p.add_argument("--classes", action="append", default=[], metavar="DIR",
+                   help="a folder holding obstacle_classes/ (a model directory, a demonstrations folder): each "
+                        "scene object is built with its class's geometry (default: a sphere of its size); repeatable")
     p.add_argument("--gui", action="store_true", help="open the PyBullet window (needs a display)")
     # the default is SimConfig's (checked by tests/test_cli_options.py)
     p.add_argument("--rate", type=float, metavar="HZ", help="measured_cp rate (default 500)")
@@ -37,6 +40,18 @@ def run(args: argparse.Namespace) -> int:
     from wary.sim.node import SimConfig, SimNode
 
     arm, namespace = options.arm_from_args(args)
+    extra = {}
+    if args.classes:
+        from pathlib import Path
+
+        from wary.controller.base.errors import InputError
+        from wary.sim.class_bodies import class_geometry_hook
+
+        for d in args.classes:
+            if not Path(d).is_dir():
+                raise InputError(f"{d}: no such folder (expected one holding obstacle_classes/)", field="--classes")
+
+        extra["geometry_for"] = class_geometry_hook(args.classes)
     cfg = SimConfig.with_scene_file(
         args.scene,
         arm=arm,
@@ -47,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         connect=list(args.connect),
         listen=list(args.listen),
         zenoh_config_file=args.config,
+        **extra,
         **options.given(rate=options.check_positive(args.rate, "--rate"),
                         plane_origin=options.plane_origin_from_args(args), duration=options.duration_from_args(args)),
     )

@@ -30,12 +30,13 @@ from tests.support.service_rig import RERUN_ON_STALL, raise_if_starved
 pytestmark = pytest.mark.integration
 
 
-def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
-    """``wary sim`` (the scene, the tool at its start) and ``wary run`` (the model): send the scene's goal,
-    wait for the end; returns (the final status, the measured path (n, 3), the simulator's contacts)."""
+def run_scene(model_dir, scene_file, *sim_args: str, holding: bool = True) -> tuple[dict, np.ndarray, dict]:
+    """``wary sim`` (the scene, the tool at its start; ``sim_args`` more options) and ``wary run`` (the model):
+    send the scene's goal, wait for the end (``holding``: require it to end there); returns (the final status,
+    the measured path (n, 3), the simulator's contacts)."""
     scene = load_scene(scene_file)
     sim_port, ctl_port = free_tcp_port(), free_tcp_port()
-    sim = SimProcess("--enabled", "--at-start", "--scene", str(scene_file), port=sim_port)
+    sim = SimProcess("--enabled", "--at-start", "--scene", str(scene_file), *sim_args, port=sim_port)
     ctl = WaryProcess("run", "--model", str(model_dir), "--listen", loopback(ctl_port), "--connect", loopback(sim_port),
                       name="run")
     client = None
@@ -53,7 +54,7 @@ def run_scene(model_dir, scene_file) -> tuple[dict, np.ndarray, dict]:
         path = client.stop_recording()
         assert end is not None, ctl.log_text()[-3000:]
         raise_if_starved(end, client, sim_before)  # a LoadStall only with the simulator's evidence
-        assert end["state"] == "holding", (end["state"], end["reason"], ctl.log_text()[-3000:])
+        assert end["state"] == "holding" or not holding, (end["state"], end["reason"], ctl.log_text()[-3000:])
         after = (client.fresh_sim_status() or {}).get("contacts", {})
         contacts = {k: v - before.get(k, 0) for k, v in after.items()}
         return end, path, contacts
@@ -124,3 +125,34 @@ def test_a_users_class_named_like_a_built_in_fails_then_learns_and_runs_with_its
     assert np.linalg.norm(path[-1] - board.goal) < 0.002
     executed = float(np.min(np.linalg.norm(path - cat, axis=1)))
     assert 0.013 < executed < 0.029, executed  # outside its own keep-out, inside the built-in's
+
+
+def test_a_tall_object_in_the_shafts_way_is_passed_round_through_the_processes(tmp_path):
+    """The pole of tests/test_instrument_terms.py (a 6 cm cylinder 3 cm above the tip's path, on the shaft's
+    line) with ``instrument: true``: wary sim builds it as a cylinder (``--classes``), wary run's plan takes
+    the shaft round it: at the goal, no protective stop, 0 PyBullet contacts of any instrument link with it."""
+    from wary.controller.model.files import write_model
+
+    from tests.test_instrument_terms import GOAL, POLE, START, pole_catalogue, straight_model
+
+    scene_file = tmp_path / "scene.yaml"
+    scene_file.write_text(yaml.safe_dump({"start": START.tolist(), "goal": GOAL.tolist(), "frame": "PSM1_base",
+                                          "obstacles": [{"class": "pole", "position": POLE.tolist()}]}))
+    ends = {}
+    for instrument in (True, False):
+        model_dir = tmp_path / f"model_{instrument}"
+        write_model(model_dir, straight_model())
+        pole_catalogue(tmp_path / f"classes_{instrument}", instrument)
+        (model_dir / "obstacle_classes").mkdir(exist_ok=True)
+        (model_dir / "obstacle_classes" / "pole.yaml").write_text(
+            (tmp_path / f"classes_{instrument}" / "obstacle_classes" / "pole.yaml").read_text())
+        ends[instrument] = run_scene(model_dir, scene_file, "--classes", str(model_dir), holding=instrument)
+    end, path, contacts = ends[True]
+    assert contacts and sum(contacts.values()) == 0, contacts
+    assert end["counts"]["pauses"] == 0, end["counts"]  # no protective stop: the plan kept the shaft clear
+    assert np.linalg.norm(path[-1] - GOAL) < 0.001
+    # the same class at the tip: the plan leads the shaft into the pole, the FCL check stops the arm before it
+    tip_end, _, tip_contacts = ends[False]
+    assert tip_end["state"] == "stopped" and tip_end["reason"].startswith("protective stop: the planned path "
+                                                                          "collides with 'pole'"), tip_end["reason"]
+    assert sum(tip_contacts.values()) == 0, tip_contacts
