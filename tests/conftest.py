@@ -1,8 +1,10 @@
 """Shared pytest configuration: seeded hypothesis profile, one BLAS thread, the learned example models."""
 
 import fcntl
+import gc
 import os
 import shutil
+import sys
 
 # Before numpy loads: OpenBLAS worker threads spin on the second core after each call; on this
 # 2-core machine under load the skill tests took 80 s with them and 9 s without.
@@ -48,6 +50,21 @@ def _learned_once(tmp_path_factory, name: str, demo_dir: Path) -> Path:
             write_model(out, learn(load_demo_dir(demo_dir)))
             done.touch()
     return out
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _responsive_test_process():
+    """The tests' relays and clients of real processes (tests/support/fault_proxy.py, ControllerClient) run on
+    Zenoh's callback threads in this process: hand them the GIL within 0.5 ms and keep the garbage collector's
+    full passes off everything loaded so far (a 50 ms pause of the relay is a stale arm state to the controller,
+    with nothing wrong in the simulator)."""
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(5e-4)
+    gc.collect()
+    gc.freeze()
+    yield
+    gc.unfreeze()
+    sys.setswitchinterval(previous)
 
 
 @pytest.fixture(scope="session")

@@ -33,7 +33,15 @@ from wary.controller.wire import codec
 from wary.sim.launch import SimProcess
 
 from tests.support.fault_proxy import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FaultProxy
-from tests.support.service_rig import NEVER_RERUN, ORIGIN, RERUN_ON_STALL, Rig, nominal_path, raise_if_starved
+from tests.support.service_rig import (
+    NEVER_RERUN,
+    ORIGIN,
+    RERUN_ON_STALL,
+    LoadStall,
+    Rig,
+    nominal_path,
+    raise_if_starved,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -84,6 +92,21 @@ class ProxyRig(Rig):
             self.proxy.close()
         self.ctl.cleanup()
         self.sim.cleanup()
+
+    def mark(self) -> None:
+        super().mark()
+        if self.proxy is not None:
+            self.proxy.mark_gaps()
+
+    def finish(self, timeout: float = 20.0):
+        """:meth:`Rig.finish`; a failure also says the relay's largest arrival gaps (it runs in this process)."""
+        try:
+            return super().finish(timeout)
+        except LoadStall:
+            raise
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}; largest arrival gaps at the test's relay: {self.proxy.gap_summary()}") \
+                from None
 
     def inputs(self, topic: str) -> dict:
         """The controller's freshness figures for one input, from a status published after now."""

@@ -92,6 +92,10 @@ class FaultProxy:
         self.injected = {t: Counter() for t in self.routes}
         self.forwarded = Counter()
         self._lock = threading.Lock()
+        # the longest time (s) between two arrivals of a topic at this relay since mark_gaps(): a relay that
+        # this test process stalls (its GIL, a garbage collection) starves the controller, not the simulator
+        self.gap_max: dict[str, float] = {}
+        self._last: dict[str, float] = {}
         self._held: dict[str, bytes | None] = dict.fromkeys(self.routes)
         self._n = Counter()
         self._pubs = {t: self.session.declare_publisher(dst, congestion_control=block)
@@ -104,6 +108,16 @@ class FaultProxy:
         self._seq = 0
         self._thread = threading.Thread(target=self._later, name="fault-proxy", daemon=True)
         self._thread.start()
+
+    def mark_gaps(self) -> None:
+        """Start measuring :attr:`gap_max` again."""
+        with self._lock:
+            self.gap_max = {}
+
+    def gap_summary(self) -> str:
+        """The relay's largest arrival gaps since :meth:`mark_gaps`, for a failure message."""
+        with self._lock:
+            return ", ".join(f"{t} {1000 * g:.1f} ms" for t, g in sorted(self.gap_max.items())) or "none"
 
     def set(self, topic: str, **faults) -> None:
         """Replace ``topic``'s faults (keywords of :class:`Faults`; none: no faults)."""
@@ -126,7 +140,12 @@ class FaultProxy:
 
         def on(sample) -> None:
             data = sample.payload.to_bytes()
+            now = time.monotonic()
             with self._lock:
+                last = self._last.get(topic)
+                if last is not None:
+                    self.gap_max[topic] = max(self.gap_max.get(topic, 0.0), now - last)
+                self._last[topic] = now
                 f = self.faults[topic]
                 self._n[topic] += 1
                 n = self._n[topic]
