@@ -12,7 +12,14 @@ from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.lbfgs import LBFGSSolver
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
-from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, PARTS_GRADIENT, PARTS_HESSIANS, SHAFT_FLAG
+from wary.controller.problem.reward import (
+    KIND_GAUSSIAN,
+    KIND_KEEPOUT,
+    PARTS_GRADIENT,
+    PARTS_HESSIANS,
+    PARTS_VALUE,
+    SHAFT_FLAG,
+)
 from wary.controller.problem.shaft import shaft_terms
 from wary.controller.problem.weights import Weights
 
@@ -23,7 +30,7 @@ BESIDE_SHAFT = np.array([0.012, 0.004, -0.075])
 
 
 def one(kind: int, anchor, weight: float = 20.0, sigma: float = 0.01, steps: int = H + 1) -> ObstacleSet:
-    prec = np.eye(3)[None] / sigma**2
+    prec = np.eye(3)[None] / sigma**2 if sigma > 0 else np.zeros((1, 3, 3))  # a keep-out has no precision
     return ObstacleSet.static(np.array([kind]), np.array([weight]), prec, np.array([0.02]),
                               np.asarray(anchor, float).reshape(1, 3), steps)
 
@@ -58,8 +65,6 @@ def test_the_stage_cost_takes_the_shaft_term_with_its_exact_gradient(kind):
         # the tip-only term of the same anchor, for comparison: the shaft's point is nearer the anchor
         assert c > cost(s, one(kind, anchor, sigma=0.01 if kind == KIND_GAUSSIAN else 0.0), PARTS_VALUE)[0]
 
-
-PARTS_VALUE = 0
 
 
 def test_where_the_tip_is_nearest_the_shaft_term_is_the_tip_term():
