@@ -3,6 +3,8 @@
 H = 30, dt = 0.02 s, 3-D, five Gaussian obstacles, hard limits on acceleration, velocity and a
 workspace box, a 300-step closed loop whose goal switches every 75 steps. Both solvers run the
 same closed loop (same warm-start rule, same executed clamp) in this process, one after the other.
+``instrument_problem``: the default on the same problem 15 cm below the remote centre of motion, its
+terms at the tip and at the instrument (``SHAFT_FLAG``): p50 / p99 / iterations of each.
 Prints one JSON object: the default's per-solve times (ms) as shipped, and two curves, one point
 per setting: the reference's (scipy's ``ftol`` / ``gtol`` and its iteration cap) and the default's
 (its iteration cap and tolerance), each point with p50 / p99 / max per solve and the closed-loop
@@ -28,13 +30,13 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-from wary.controller.mpc.ilqr import stage_cost
+from wary.controller.mpc.ilqr import STAGE_WORK, stage_cost
 from wary.controller.mpc.ilqr_solver import ILQRSolver
 from wary.controller.mpc.lbfgs import LBFGSSolver
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
 from wary.controller.problem.limits import Limits
 from wary.controller.problem.obstacle_set import ObstacleSet
-from wary.controller.problem.reward import KIND_GAUSSIAN, PARTS_VALUE
+from wary.controller.problem.reward import KIND_GAUSSIAN, PARTS_VALUE, SHAFT_FLAG
 from wary.controller.problem.weights import Weights
 
 H, DT, DIM = 30, 0.02, 3
@@ -55,12 +57,26 @@ def problem(steps: int):
     return limits, weights, ref_p, ref_v, obstacles
 
 
-def closed_loop(solver, steps: int):
+BELOW_RCM = np.array([0.0, 0.0, -0.15])  # m: the instrument problem's workspace centre below the RCM (the origin)
+
+
+def instrument_problem(steps: int, shaft: bool):
+    """:func:`problem` moved 15 cm below the remote centre of motion, where a dVRK works, its terms at the tip
+    or (``shaft``) at the instrument's point nearest each obstacle (``SHAFT_FLAG``), the same numbers otherwise."""
     limits, weights, ref_p, ref_v, obstacles = problem(steps)
+    limits = Limits(limits.acc, limits.vel, limits.lower + BELOW_RCM, limits.upper + BELOW_RCM)
+    kind = obstacles.kind | SHAFT_FLAG if shaft else obstacles.kind
+    moved = ObstacleSet(kind, obstacles.weight, obstacles.precision, obstacles.margin, obstacles.anchors + BELOW_RCM,
+                        obstacles.quad_g, obstacles.quad_H)
+    return limits, weights, ref_p + BELOW_RCM, ref_v, moved
+
+
+def closed_loop(solver, steps: int, make=problem, offset=(0.0, 0.0, 0.0)):
+    limits, weights, ref_p, ref_v, obstacles = make(steps)
     ctrl = RecedingHorizon(solver, weights, limits)
-    s = np.array([0.0, 0.0, -0.05, 0.0, 0.0, 0.0])
+    s = np.concatenate([np.array([0.0, 0.0, -0.05]) + np.asarray(offset, float), np.zeros(3)])
     times, cpu, iters, cost = [], [], [], 0.0
-    work = (np.zeros(2 * DIM), np.zeros((2 * DIM, 2 * DIM)), np.zeros((3, DIM)), np.zeros((4, DIM, DIM)))
+    work = (np.zeros(2 * DIM), np.zeros((2 * DIM, 2 * DIM)), np.zeros((3, DIM)), np.zeros((STAGE_WORK, DIM, DIM)))
     for k in range(steps):
         rp, rv = reference_window(ref_p, ref_v, k, H)
         t0 = time.perf_counter()
@@ -120,6 +136,14 @@ def main() -> None:
     for it, tol in DEF_SETTINGS:
         t, n, c, cpu = closed_loop(ILQRSolver(H, DT, max_iter=it, tol=tol), args.steps)
         def_curve.append({"max_iter": it, "tol": tol, **point(t, n, c, cpu, c_def)})
+    instrument = {}
+    for name, shaft in (("tip", False), ("instrument", True)):
+        def make(n, sh=shaft):
+            return instrument_problem(n, sh)
+
+        closed_loop(default, 20, make, BELOW_RCM)
+        t, n, c, cpu = closed_loop(default, args.steps, make, BELOW_RCM)
+        instrument[name] = {**point(t, n, c, cpu, c_def), "iterations_max": int(n.max()), "cost": round(c, 4)}
     # the shipped default once more at the end: how far the machine's load moved the timings
     t_def2 = closed_loop(default, args.steps)[0]
     ref_default = ref_curve[0]
@@ -148,6 +172,9 @@ def main() -> None:
         "default_at_matched_cost": def_best,
         "fair_speedup_p50_both_at_matched_cost": round(ref_best["p50_ms"] / def_best["p50_ms"], 2),
         "match": MATCH,
+        "instrument_problem": {"below_rcm_m": BELOW_RCM.tolist(), **instrument,
+                               "p50_ratio_instrument_over_tip": round(instrument["instrument"]["p50_ms"]
+                                                                      / instrument["tip"]["p50_ms"], 3)},
         "ref_curve": ref_curve,
         "default_curve": def_curve,
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(),
