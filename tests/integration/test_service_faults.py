@@ -1,10 +1,11 @@
 """Each fault of issue 7 ends in its documented state and recovers: real processes over Zenoh.
 
 Most tests share one rig: ``wary sim``, ``wary run --namespace relay`` (so that it hears nothing
-from the simulator directly) and, between them, the in-process :class:`~tests.fault_proxy.FaultProxy`
-that carries every key the controller uses and spoils them on demand (duplicates, swaps, late
-copies, clock offsets); a :class:`ControllerClient` plays the operator. The controller runs on a
-copy of the learned planar model, so the model directory can be replaced and deleted.
+from the simulator directly) and, between them, :class:`~tests.support.fault_proxy.FaultProxy` in a
+process of its own (:class:`~tests.support.fault_proxy.FaultProxyProcess`) that carries every key the
+controller uses and spoils them on demand (duplicates, swaps, late copies, clock offsets); a
+:class:`ControllerClient` plays the operator. The controller runs on a copy of the learned planar model,
+so the model directory can be replaced and deleted.
 The router test has its own processes: ``wary router`` and, as Zenoh *clients* of it (one path for
 every message), ``wary sim`` and ``wary run``.
 
@@ -32,7 +33,7 @@ from wary.controller.service.goals import nominal_duration
 from wary.controller.wire import codec
 from wary.sim.launch import SimProcess
 
-from tests.support.fault_proxy import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FaultProxy
+from tests.support.fault_proxy import GOAL, MEASURED_CP, OBSTACLES, OPERATING_STATE, FaultProxyProcess
 from tests.support.service_rig import (
     NEVER_RERUN,
     ORIGIN,
@@ -72,14 +73,14 @@ class ProxyRig(Rig):
         self.sim = SimProcess(port=self.sim_port)
         self.ctl = WaryProcess("run", "--model", str(model_dir), "--listen", loopback(self.ctl_port),
                                "--namespace", NS, "--obstacles-key", OBST, *run_args, name="run")
-        self.proxy: FaultProxy | None = None
+        self.proxy: FaultProxyProcess | None = None
         self.client: ControllerClient | None = None
 
     def start(self) -> ProxyRig:
         self.sim.start()
         self.ctl.start()
-        self.proxy = FaultProxy([loopback(self.sim_port), loopback(self.ctl_port)], loopback(self.proxy_port),
-                                NS, OBST)
+        self.proxy = FaultProxyProcess([loopback(self.sim_port), loopback(self.ctl_port)],
+                                       loopback(self.proxy_port), NS, OBST)
         self.client = ControllerClient([loopback(self.sim_port), loopback(self.proxy_port)], obstacles_key=OBST)
         assert wait_until(lambda: self.client.pose is not None, 60), self.sim.log_text()
         assert wait_until(lambda: self.client.status is not None, 60), self.ctl.log_text()
@@ -98,6 +99,15 @@ class ProxyRig(Rig):
         if self.proxy is not None:
             self.proxy.mark_gaps()
 
+    def raise_if_starved(self, end: dict) -> None:
+        """:func:`raise_if_starved` for a motion of this rig; a failure also says the relay's largest arrival gaps."""
+        try:
+            raise_if_starved(end, self.client, self.sim_before)
+        except LoadStall:
+            raise
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}; largest arrival gaps at the relay: {self.proxy.gap_summary()}") from None
+
     def finish(self, timeout: float = 20.0):
         """:meth:`Rig.finish`; a failure also says the relay's largest arrival gaps (it runs in this process)."""
         try:
@@ -105,7 +115,7 @@ class ProxyRig(Rig):
         except LoadStall:
             raise
         except AssertionError as exc:
-            raise AssertionError(f"{exc}; largest arrival gaps at the test's relay: {self.proxy.gap_summary()}") \
+            raise AssertionError(f"{exc}; largest arrival gaps at the relay: {self.proxy.gap_summary()}") \
                 from None
 
     def inputs(self, topic: str) -> dict:
@@ -294,7 +304,7 @@ def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_then_reaches(rig):
             rig.proxy.set(OPERATING_STATE, offset=offset)
             end = c.wait_state(("stopped", "holding", "fault"), 5)
             assert end is not None, rig.logs()
-            raise_if_starved(end, c, rig.sim_before)
+            rig.raise_if_starved(end)
             m = JUMP.match(end["reason"])
             assert end["state"] == "stopped" and (m or end["reason"].startswith(DOUBT)), end["reason"]
             assert m is None or float(m[2]) == pytest.approx(jump, abs=0.1)
@@ -372,7 +382,7 @@ def test_a_model_replaced_while_moving_is_used_from_the_next_goal(rig):
     end = c.wait_state(("holding", "stopped", "fault"), 20)
     c.stop_recording()
     assert end is not None, rig.logs()
-    raise_if_starved(end, c, rig.sim_before)
+    rig.raise_if_starved(end)
     assert mid["state"] == "moving" and mid["model_pending"], "the new model was not staged during the motion"
     assert end["state"] == "holding" and end["model_loaded"]["digest"] == old_digest  # finished on the old model
     assert end["model_watch"]["on_disk"] == "loaded" and end["model_watch"]["latest"] == new_digest

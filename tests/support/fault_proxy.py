@@ -35,6 +35,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 
+import numpy as np
 import zenoh
 from wary.controller.wire import codec, keys
 from wary.controller.wire.session import zenoh_config
@@ -72,6 +73,15 @@ class FaultProxy:
     """
 
     def __init__(self, connect, listen: str, namespace: str, obstacles_key: str, arm: str = "PSM1"):
+        # the codecs build their serializers on first use (about 0.1 s): before relaying anything, or the
+        # first message re-stamped (a clock offset) would hold every pose behind it that long
+        warm = {MEASURED_CP: codec.PoseStamped(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), 1.0, "PSM1_base"),
+                GOAL: codec.PoseStamped(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), 1.0, "PSM1_base"),
+                OPERATING_STATE: codec.OperatingState("ENABLED", True, False, 1.0),
+                OBSTACLES: codec.DetectionArray((), 1.0, "PSM1_base")}
+        for topic, msg in warm.items():
+            decode, encode = CODECS[topic]
+            decode(encode(msg))
         cfg = zenoh_config(list(connect), [listen], mode="peer")
         cfg.insert_json5("scouting/gossip/enabled", "false")
         self.session = zenoh.open(cfg)
@@ -204,3 +214,98 @@ class FaultProxy:
         for p in self._pubs.values():
             p.undeclare()
         self.session.close()
+
+
+class FaultProxyProcess:
+    """:class:`FaultProxy` in a process of its own, driven over its stdin and stdout (one JSON line each way).
+
+    In the test's process the relay shares the GIL and the garbage collector with the test's clients: a
+    pause there delays every pose it carries (a stale arm state, a tracking error) with nothing wrong in the
+    simulator or the controller. Same parameters and methods as :class:`FaultProxy`; ``injected`` is read
+    from the process (a dict of Counters per topic).
+    """
+
+    def __init__(self, connect, listen: str, namespace: str, obstacles_key: str, arm: str = "PSM1"):
+        import json
+        import subprocess
+        import sys
+        from pathlib import Path
+
+        args = json.dumps([list(connect), listen, namespace, obstacles_key, arm])
+        root = Path(__file__).resolve().parents[2]
+        self._proc = subprocess.Popen([sys.executable, "-m", "tests.support.fault_proxy", args], cwd=root,
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+        assert self._call("ping") == "pong", "the fault proxy did not start"
+
+    def _call(self, op: str, **kw):
+        import json
+
+        self._proc.stdin.write(json.dumps({"op": op, **kw}) + "\n")
+        self._proc.stdin.flush()
+        line = self._proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the fault proxy process ended (exit {self._proc.poll()})")
+        return json.loads(line)
+
+    def set(self, topic: str, **faults) -> None:
+        self._call("set", topic=topic, faults=faults)
+
+    @property
+    def injected(self) -> dict[str, Counter]:
+        return {t: Counter(c) for t, c in self._call("injected").items()}
+
+    def mark_gaps(self) -> None:
+        self._call("mark_gaps")
+
+    def gap_summary(self) -> str:
+        return self._call("gap_summary")
+
+    def close(self) -> None:
+        import subprocess
+
+        try:
+            self._call("close")
+        except (RuntimeError, OSError, ValueError):
+            pass
+        try:
+            self._proc.wait(5.0)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait(5.0)
+
+
+def _serve(argv: list[str]) -> int:
+    """The proxy process: a :class:`FaultProxy` with the JSON arguments ``argv[0]``, commands on stdin."""
+    import json
+    import sys
+
+    connect, listen, namespace, obstacles_key, arm = json.loads(argv[0])
+    proxy = FaultProxy(connect, listen, namespace, obstacles_key, arm)
+    for line in sys.stdin:
+        cmd = json.loads(line)
+        op = cmd["op"]
+        if op == "ping":
+            out = "pong"
+        elif op == "set":
+            proxy.set(cmd["topic"], **cmd["faults"])
+            out = None
+        elif op == "injected":
+            out = {t: dict(c) for t, c in proxy.injected.items()}
+        elif op == "mark_gaps":
+            proxy.mark_gaps()
+            out = None
+        elif op == "gap_summary":
+            out = proxy.gap_summary()
+        else:  # close
+            proxy.close()
+            print(json.dumps(None), flush=True)
+            return 0
+        print(json.dumps(out), flush=True)
+    proxy.close()
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(_serve(sys.argv[1:]))
