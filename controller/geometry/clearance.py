@@ -52,19 +52,20 @@ def point_distance(kind, dims, half, radius, qx, qy, qz):
     return max(box, np.sqrt(qx * qx + qy * qy + qz * qz) - radius)
 
 
-@njit(cache=True)
-def segment_lower_bound(kind, dims, half, radius, a, b):
-    """A lower bound (m) on the distance from the segment ab (relative to the centre) to a shape."""
+@njit(cache=True, inline="always")
+def _golden_section(kind, dims, half, radius, a, b, iterations):
+    """Golden-section search of the convex ``t -> distance(a + t (b - a))`` over [0, 1] for ``iterations``
+    steps: (the smallest distance found, m, including both ends; the final bracket's width in t). (0, 0)
+    as soon as a point of the segment touches the shape."""
     ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    length = np.sqrt(ex * ex + ey * ey + ez * ez)
     lo, hi = 0.0, 1.0
     t1 = hi - _GOLDEN * (hi - lo)
     t2 = lo + _GOLDEN * (hi - lo)
     g1 = point_distance(kind, dims, half, radius, a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez)
     g2 = point_distance(kind, dims, half, radius, a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez)
-    for _ in range(_ITERATIONS):
+    for _ in range(iterations):
         if g1 <= 0.0 or g2 <= 0.0:
-            return 0.0
+            return 0.0, 0.0
         if g1 < g2:
             hi = t2
             t2, g2 = t1, g1
@@ -75,43 +76,29 @@ def segment_lower_bound(kind, dims, half, radius, a, b):
             t1, g1 = t2, g2
             t2 = lo + _GOLDEN * (hi - lo)
             g2 = point_distance(kind, dims, half, radius, a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez)
-    # The minimum lies in [lo, hi]; g is |b - a|-Lipschitz in t, so it is at least min(g) - (hi - lo) |b - a|.
     ga = point_distance(kind, dims, half, radius, a[0], a[1], a[2])
     gb = point_distance(kind, dims, half, radius, b[0], b[1], b[2])
-    best = min(min(g1, g2), min(ga, gb))
-    return max(best - (hi - lo) * length, 0.0)
+    return min(min(g1, g2), min(ga, gb)), hi - lo
+
+
+@njit(cache=True)
+def segment_lower_bound(kind, dims, half, radius, a, b):
+    """A lower bound (m) on the distance from the segment ab (relative to the centre) to a shape."""
+    best, bracket = _golden_section(kind, dims, half, radius, a, b, _ITERATIONS)
+    # The minimum lies in the final bracket; g is |b - a|-Lipschitz in t, so it is at least min(g) - bracket |b - a|.
+    length = np.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+    return max(best - bracket * length, 0.0)
 
 
 @njit(cache=True)
 def segment_distance(kind, dims, half, radius, a, b):
     """The distance (m; 0 when they meet) from the segment ab (relative to the centre) to a convex primitive.
 
-    A golden-section search of the convex ``t -> distance(a + t (b - a))`` to a bracket of 0.618^48 of the
-    segment: the smallest value found exceeds the minimum by at most bracket * |b - a| (~2e-11 m for a
-    0.2 m shaft). For a mesh it is a distance to its bounding volumes, not to the mesh.
+    The search of :func:`segment_lower_bound` to a bracket of 0.618^48 of the segment: the smallest value
+    found exceeds the minimum by at most bracket * |b - a| (~2e-11 m for a 0.2 m shaft). For a mesh it is a
+    distance to its bounding volumes, not to the mesh.
     """
-    ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    lo, hi = 0.0, 1.0
-    t1 = hi - _GOLDEN * (hi - lo)
-    t2 = lo + _GOLDEN * (hi - lo)
-    g1 = point_distance(kind, dims, half, radius, a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez)
-    g2 = point_distance(kind, dims, half, radius, a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez)
-    for _ in range(_EXACT_ITERATIONS):
-        if g1 <= 0.0 or g2 <= 0.0:
-            return 0.0
-        if g1 < g2:
-            hi = t2
-            t2, g2 = t1, g1
-            t1 = hi - _GOLDEN * (hi - lo)
-            g1 = point_distance(kind, dims, half, radius, a[0] + t1 * ex, a[1] + t1 * ey, a[2] + t1 * ez)
-        else:
-            lo = t1
-            t1, g1 = t2, g2
-            t2 = lo + _GOLDEN * (hi - lo)
-            g2 = point_distance(kind, dims, half, radius, a[0] + t2 * ex, a[1] + t2 * ey, a[2] + t2 * ez)
-    ga = point_distance(kind, dims, half, radius, a[0], a[1], a[2])
-    gb = point_distance(kind, dims, half, radius, b[0], b[1], b[2])
-    return min(min(g1, g2), min(ga, gb))
+    return _golden_section(kind, dims, half, radius, a, b, _EXACT_ITERATIONS)[0]
 
 
 @njit(cache=True)
