@@ -10,20 +10,10 @@ from hypothesis import strategies as st
 from wary.controller.geometry.collision import CollisionWorld, ToolModel, fcl_geometry
 from wary.controller.geometry.shapes import Shape, embed
 
-coord = st.floats(-0.08, 0.08, allow_nan=False)
-size = st.floats(0.003, 0.03)
+from tests.support.shape_strategies import COORD, primitive_shapes
 
-
-@st.composite
-def shapes(draw):
-    kind = draw(st.sampled_from(["sphere", "box", "cylinder", "capsule"]))
-    centre = np.array([draw(coord), draw(coord), draw(st.floats(-0.15, -0.05))])
-    dims = np.array([draw(size), draw(size), draw(size)])
-    if kind == "sphere":
-        dims[1:] = 0
-    elif kind != "box":
-        dims[2] = 0
-    return Shape(kind, centre, dims)
+coord = COORD
+shapes = primitive_shapes
 
 
 @st.composite

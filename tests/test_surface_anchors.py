@@ -5,28 +5,16 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
 from wary.controller.geometry.clearance import KIND_CODES
 from wary.controller.geometry.features import anchors_from_nearest, radial_anchors, tiebreak_anchors, way_round
 from wary.controller.geometry.shapes import Shape, nearest_on_shape
 from wary.controller.geometry.surface_anchors import FEATURE_CODES, primitive_anchors
 
-coord = st.floats(-0.05, 0.05, allow_nan=False)
-size = st.floats(0.002, 0.03)
+from tests.support.shape_strategies import primitive_shapes
 
 
-@st.composite
-def oriented_shapes(draw):
-    kind = draw(st.sampled_from(["sphere", "box", "cylinder", "capsule"]))
-    centre = np.array([draw(coord), draw(coord), draw(st.floats(-0.15, -0.05))])
-    dims = np.array([draw(size), draw(size), draw(size)])
-    if kind == "sphere":
-        dims[1:] = 0
-    elif kind != "box":
-        dims[2] = 0
-    turned = draw(st.booleans())
-    R = Rotation.from_rotvec(np.array([draw(coord), draw(coord), draw(coord)]) * 30).as_matrix() if turned else None
-    return Shape(kind, centre, dims, rotation=R)
+def oriented_shapes():
+    return primitive_shapes(coord=st.floats(-0.05, 0.05, allow_nan=False), size=st.floats(0.002, 0.03), oriented=True)
 
 
 def reference(shape: Shape, P: np.ndarray, feature: str, along: np.ndarray, side: np.ndarray) -> np.ndarray:
