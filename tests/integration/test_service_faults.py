@@ -41,7 +41,6 @@ from tests.support.service_rig import (
     LoadStall,
     Rig,
     nominal_path,
-    raise_if_starved,
 )
 
 pytestmark = pytest.mark.integration
@@ -100,23 +99,13 @@ class ProxyRig(Rig):
             self.proxy.mark_gaps()
 
     def raise_if_starved(self, end: dict) -> None:
-        """:func:`raise_if_starved` for a motion of this rig; a failure also says the relay's largest arrival gaps."""
+        """:meth:`Rig.raise_if_starved`; a failure also says the relay's largest arrival gaps."""
         try:
-            raise_if_starved(end, self.client, self.sim_before)
+            super().raise_if_starved(end)
         except LoadStall:
             raise
         except AssertionError as exc:
             raise AssertionError(f"{exc}; largest arrival gaps at the relay: {self.proxy.gap_summary()}") from None
-
-    def finish(self, timeout: float = 20.0):
-        """:meth:`Rig.finish`; a failure also says the relay's largest arrival gaps (it runs in this process)."""
-        try:
-            return super().finish(timeout)
-        except LoadStall:
-            raise
-        except AssertionError as exc:
-            raise AssertionError(f"{exc}; largest arrival gaps at the relay: {self.proxy.gap_summary()}") \
-                from None
 
     def inputs(self, topic: str) -> dict:
         """The controller's freshness figures for one input, from a status published after now."""

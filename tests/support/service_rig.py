@@ -78,8 +78,12 @@ class Rig:
         end = c.wait_state(("holding", "stopped", "fault"), timeout)
         path = c.stop_recording()
         assert end is not None, self.logs()
-        raise_if_starved(end, c, self.sim_before)
+        self.raise_if_starved(end)
         return end, to_plane(path, ORIGIN)
+
+    def raise_if_starved(self, end: dict) -> None:
+        """:func:`raise_if_starved` for a motion of this rig (since :meth:`mark`)."""
+        raise_if_starved(end, self.client, self.sim_before)
 
     def stop(self) -> None:
         if self.client is not None:
