@@ -24,7 +24,8 @@ from wary.controller.ioc.params import ParamLayout
 from wary.controller.model.types import ClassParams, ControllerSettings
 from wary.controller.mpc.closed_loop import run_static
 from wary.controller.problem.path_frame import to_world
-from wary.controller.problem.reward import KIND_GAUSSIAN, SHAFT_FLAG
+from wary.controller.problem.reward import KIND_GAUSSIAN
+from wary.controller.problem.shaft import instrument_kinds
 
 
 @dataclass(frozen=True)
@@ -98,12 +99,11 @@ def _obstacle_arrays(problem: DemoProblem, layout: ParamLayout, theta: np.ndarra
 
 
 def term_kinds(weight: np.ndarray, dim: int, instrument: tuple[bool, ...] | None) -> np.ndarray:
-    """The kind codes (n,) of the learned classes' terms: Gaussians on the centre; in 3-D, those of classes
-    with ``instrument: true`` that repel act at the instrument's point nearest the centre (``SHAFT_FLAG``),
-    as the controller evaluates them (``HorizonObstacles``)."""
-    w = np.asarray(weight, float)
-    shaft = (dim == 3) & (w > 0) & np.asarray(instrument if instrument is not None else [False] * w.shape[0], bool)
-    return np.where(shaft, KIND_GAUSSIAN | SHAFT_FLAG, KIND_GAUSSIAN).astype(np.int64)
+    """The kind codes (n,) of the learned classes' terms: Gaussians on the centre, at the instrument in 3-D for
+    classes with ``instrument: true`` (:func:`~wary.controller.problem.shaft.instrument_kinds`, as the controller)."""
+    n = np.asarray(weight).shape[0]
+    at_instrument = np.asarray(instrument if instrument is not None and dim == 3 else [False] * n, bool)
+    return instrument_kinds(np.full(n, KIND_GAUSSIAN), weight, at_instrument)
 
 
 def simulate(problem: DemoProblem, settings: ControllerSettings, layout: ParamLayout, theta: np.ndarray,

@@ -42,7 +42,8 @@ from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.geometry.surface_anchors import FEATURE_CODES, SURFACE, primitive_anchors
 from wary.controller.problem.obstacle_set import ObstacleSet
 from wary.controller.problem.path_frame import path_frames, to_world
-from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC, SHAFT_FLAG
+from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC
+from wary.controller.problem.shaft import instrument_kinds
 
 if TYPE_CHECKING:
     from wary.obstacle_classes.catalogue import ClassCatalogue
@@ -198,16 +199,13 @@ class HorizonObstacles:
         checked = np.array([e.spec.collision_check for e in self.entries], bool)
         tool = tool or ToolModel()
         self.world = CollisionWorld(self.shapes, margins, tool, dim, checked=checked)
-        # At the shaft (a class with instrument: true): a repelling term on the object's centre, whose anchor is
-        # a fixed point, so that the instrument's point nearest it is well defined. A surface or radial feature's anchor
-        # is the geometry's point nearest the tip (linearised at the tip every tick) and a push anchor follows
-        # the tip across the path: those stay at the tip, as do attracting terms (what should reach the object
-        # is the tip) and plugins' quadratic models (linearised in the tip's feature).
-        instrument = np.array([e.spec.instrument and f == "centre" for e, f in zip(self.entries, self.feature,
-                                                                                    strict=True)], bool)
-        self.shaft_aware = ((dim == 3 and tool.shaft and shaft_terms) & instrument & (self.weight > 0)
-                            & (self.kind != KIND_QUADRATIC))
-        self.set_kind = np.where(self.shaft_aware, self.kind | SHAFT_FLAG, self.kind).astype(np.int64)
+        # At the instrument (a class with instrument: true, problem/shaft.instrument_kinds): a term on the object's
+        # centre, whose anchor is a fixed point, so that the instrument's point nearest it is well defined. A
+        # surface or radial feature's anchor is the geometry's point nearest the tip (linearised at the tip every
+        # tick) and a push anchor follows the tip across the path: those stay at the tip.
+        at_instrument = np.array([dim == 3 and tool.shaft and shaft_terms and e.spec.instrument and f == "centre"
+                                  for e, f in zip(self.entries, self.feature, strict=True)], bool)
+        self.set_kind = instrument_kinds(self.kind, self.weight, at_instrument)
         self.fcl_calls = 0
 
     @property

@@ -33,7 +33,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from wary.controller.base.checks import check_array
-from wary.controller.problem.reward import PARTS_GRADIENT, PARTS_HESSIANS, PARTS_VALUE, obstacle_term_parts
+from wary.controller.problem.reward import (
+    KIND_MASK,
+    KIND_QUADRATIC,
+    PARTS_GRADIENT,
+    PARTS_HESSIANS,
+    PARTS_VALUE,
+    SHAFT_FLAG,
+    obstacle_term_parts,
+)
 
 
 @njit(cache=True, inline="always")
@@ -116,6 +124,16 @@ def shaft_term_parts(kind, weight, prec, margin, qg, qH, o, h, x, anchor, parts,
     return val
 
 
+def instrument_kinds(kind: np.ndarray, weight: np.ndarray, at_instrument: np.ndarray) -> np.ndarray:
+    """The solver's kind codes (n,) of terms ``kind`` (n,) with weights ``weight`` (n,): ``SHAFT_FLAG`` set where
+    ``at_instrument`` (n,) bool (a 3-D class with ``instrument: true``) and the term repels and is not a plugin's
+    quadratic model (what should reach an attracting object is the tip; a quadratic model is a linearisation in
+    the tip's feature). The one rule for the controller (``HorizonObstacles``) and the IOC."""
+    kind = np.asarray(kind, np.int64)
+    flag = np.asarray(at_instrument, bool) & (np.asarray(weight, float) > 0) & ((kind & KIND_MASK) != KIND_QUADRATIC)
+    return np.where(flag, kind | SHAFT_FLAG, kind).astype(np.int64)
+
+
 def shaft_terms(obstacles, h: int, x: np.ndarray, parts: int = PARTS_HESSIANS):
     """Sum of every obstacle's shaft-aware term at step ``h``, tip ``x`` (3,) m: (value, gradient (3,),
     exact Hessian (3, 3), PSD surrogate (3, 3)), from an ObstacleSet ``obstacles`` (3-D, unfaded).
@@ -135,4 +153,5 @@ def shaft_terms(obstacles, h: int, x: np.ndarray, parts: int = PARTS_HESSIANS):
     return float(val), g, He, Hp
 
 
-__all__ = ["PARTS_GRADIENT", "PARTS_HESSIANS", "PARTS_VALUE", "shaft_point", "shaft_term_parts", "shaft_terms"]
+__all__ = ["PARTS_GRADIENT", "PARTS_HESSIANS", "PARTS_VALUE", "instrument_kinds", "shaft_point", "shaft_term_parts",
+           "shaft_terms"]
