@@ -27,8 +27,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0):
-    """One trial; returns (final sim/objects report, controller state, reason, time s, tool path (n, 2))."""
+def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, passes: int = 1,
+              per_crumb: bool = True):
+    """One trial of up to ``passes`` sweeps from the start (the next only while a crumb of the trial is out of the
+    pan); returns (final sim/objects report, controller state, reason, time s, tool path (n, 2), tracks, passes
+    made). Between passes the arm is put back on the start at rest (the stack lifts it over the table)."""
     from wary.controller.formats.plane import plane_origin_of, to_base, to_plane
     from wary.controller.service.control import Controller
     from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
@@ -47,49 +50,69 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0):
     ids = {f"{o.class_name}_{i}": i for i, o in enumerate(layout.obstacles)}
     world.rig.place(1, [Placement(ids[p.id], to_base(p.xy, origin)[0][:2], p.yaw) for p in placements])
     world.step(300)
-    arm = ArmBehaviour(q0, enabled=True, dt=world.time_step)
-    ctl = Controller(model, catalogue, ServiceSettings(plane_origin=tuple(origin)))
-    t = 0.0
-    seq = 0
-    dets = None
+    from wary.controller.tasks.sweep.passes import pass_start
+
+    active = [p.id for p in placements if p.cls == "crumb" and not p.parked]
+    vases = [p.id for p in placements if p.cls == "vase"]
+    q_start = q0
     goal = GoalSample(to_base(np.array(scene.goal), origin)[0], 0.0, 1)
     path = []
     tracks: dict[str, list] = {f"{o.class_name}_{i}": [] for i, o in enumerate(layout.obstacles)}
     state, reason = "idle", ""
-    t_end = None
+    t_total = 0.0
+    made = 0
     try:
-        while t < seconds:
-            q, _ = world.joint_state()
-            pose = kin.forward_kinematics(q)
-            seq += 1
-            if seq % 50 == 1:
-                pos = world.obstacle_positions()
-                dets = DetectionsSample(tuple(Detection(o.class_name, pos[i], o.size, id=f"{o.class_name}_{i}")
-                                              for i, o in enumerate(layout.obstacles)), t, seq)
-                for i, o in enumerate(layout.obstacles):
-                    tracks[f"{o.class_name}_{i}"].append(pos[i])
-            inp = Inputs(PoseSample(pose[:3, 3], kin.rotation_to_quaternion(pose[:3, :3]), t, t, seq),
-                         ArmSample("ENABLED", True, False, t), dets, goal)
-            cmd = ctl.tick(inp, t)
-            if cmd is not None:
-                arm.servo_cp(cmd.position, t)
-            path.append(pose[:3, 3])
-            for _ in range(2):
+        for _ in range(passes):
+            made += 1
+            if per_crumb:
+                pos = to_plane(world.obstacle_positions(), origin)
+                here = {o["id"]: o for o in world.rig.report(0.0)["objects"]}
+                left = {c: pos[ids[c]] for c in active if not here[c]["in_pan"]}
+                _, s = pass_start(left, [pos[ids[v]] for v in vases], np.array(scene.goal), np.array(scene.start))
+                q_start = kin.inverse_kinematics(to_base(s, origin)[0]).q
+            if made > 1 or per_crumb:
+                world.reset_joints(q_start)
+                world.rig.reset()
+                world.step(50)
+            arm = ArmBehaviour(q_start, enabled=True, dt=world.time_step)
+            ctl = Controller(model, catalogue, ServiceSettings(plane_origin=tuple(origin)))
+            t, seq, dets, t_end = 0.0, 0, None, None
+            while t < seconds:
                 q, _ = world.joint_state()
-                q_set, qd_set = arm.update(q, t)
-                world.set_joint_targets(q_set, qd_set)
-                world.step()
-                t += world.time_step
-            state, reason = ctl.state, ctl.reason
-            if state in ("holding", "fault") or (state == "stopped" and not reason.startswith("protective")):
-                t_end = t
+                pose = kin.forward_kinematics(q)
+                seq += 1
+                if seq % 50 == 1:
+                    pos = world.obstacle_positions()
+                    dets = DetectionsSample(tuple(Detection(o.class_name, pos[i], o.size, id=f"{o.class_name}_{i}")
+                                                  for i, o in enumerate(layout.obstacles)), t, seq)
+                    for i, o in enumerate(layout.obstacles):
+                        tracks[f"{o.class_name}_{i}"].append(pos[i])
+                inp = Inputs(PoseSample(pose[:3, 3], kin.rotation_to_quaternion(pose[:3, :3]), t, t, seq),
+                             ArmSample("ENABLED", True, False, t), dets, goal)
+                cmd = ctl.tick(inp, t)
+                if cmd is not None:
+                    arm.servo_cp(cmd.position, t)
+                path.append(pose[:3, 3])
+                for _ in range(2):
+                    q, _ = world.joint_state()
+                    q_set, qd_set = arm.update(q, t)
+                    world.set_joint_targets(q_set, qd_set)
+                    world.step()
+                    t += world.time_step
+                state, reason = ctl.state, ctl.reason
+                if state in ("holding", "fault") or (state == "stopped" and not reason.startswith("protective")):
+                    t_end = t
+                    break
+            t_total += t_end if t_end is not None else t
+            world.step(300)
+            report = world.rig.report(t_total)
+            by_id = {o["id"]: o for o in report["objects"]}
+            if all(by_id[c]["in_pan"] for c in active):
                 break
-        world.step(300)
-        report = world.rig.report(t)
     finally:
         world.close()
     tracks = {k: to_plane(np.array(v).reshape(-1, 3), origin) for k, v in tracks.items()}
-    return report, state, reason, t_end if t_end is not None else t, to_plane(np.array(path), origin), tracks
+    return report, state, reason, t_total, to_plane(np.array(path), origin), tracks, made
 
 
 def main(argv=None) -> int:
@@ -100,6 +123,9 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jitter", type=float, default=0.008)
+    ap.add_argument("--placement", choices=("spread", "demonstrated"), default="spread")
+    ap.add_argument("--passes", type=int, default=None, help="sweeps per trial at most (default: one per crumb)")
+    ap.add_argument("--from-start", action="store_true", help="every pass from P_I, not from behind a crumb")
     ap.add_argument("--verbose", action="store_true", help="one line per trial on stderr")
     ap.add_argument("--plot", help="top view of the trials in --plot-trial, %%d is the trial number")
     ap.add_argument("--plot-trial", type=int, nargs="*", default=[0])
@@ -112,7 +138,7 @@ def main(argv=None) -> int:
     from wary.controller.formats.scene import load_scene
     from wary.controller.model.files import read_model
     from wary.controller.tasks.sweep.scene import sweep_setup
-    from wary.controller.tasks.sweep.trials import demonstrated_places, sample_placements, score, summarise
+    from wary.controller.tasks.sweep.trials import demonstrated_places, draw_trials, score, summarise
     from wary.obstacle_classes.catalogue import load_catalogue
 
     scene = load_scene(args.scene)
@@ -128,10 +154,13 @@ def main(argv=None) -> int:
     results = []
     t0 = time.perf_counter()
     for k in range(max(args.only) + 1 if args.only else args.trials):
-        pl = sample_placements(rng, objects, places, start=np.array(scene.start), jitter=args.jitter)
+        pl = draw_trials(rng, args.placement, 1, objects, places, start=np.array(scene.start),
+                         goal=np.array(scene.goal), jitter=args.jitter)[0]
         if args.only and k not in args.only:
             continue
-        report, state, reason, t, path, tracks = run_trial(model, catalogue, scene, pl)
+        n_crumbs = sum(p.cls == "crumb" and not p.parked for p in pl)
+        report, state, reason, t, path, tracks, made = run_trial(
+            model, catalogue, scene, pl, passes=args.passes or n_crumbs + 1, per_crumb=not args.from_start)
         res = score(k, pl, report, lambda p: to_plane(p, origin), time_s=t, end_state=state, end_reason=reason,
                     tool_path=path)
         results.append(res)
@@ -141,8 +170,8 @@ def main(argv=None) -> int:
             out = Path(args.plot.replace("%d", str(k)))
             plot_trial(out, scene, {"tool": path, "tracks": tracks, "placements": pl}, res, args.model)
         if args.verbose:
-            print(k, "ok" if res.success else "FAIL", res.placements, res.crumb_final, res.vase_contacts,
-                  state, reason[:50], file=sys.stderr, flush=True)
+            print(k, "ok" if res.success else "FAIL", f"passes {made}", res.placements, res.crumb_final,
+                  res.vase_contacts, state, reason[:50], file=sys.stderr, flush=True)
     out = {"bench": "sweep_offline", "model": args.model, "seed": args.seed, "jitter_m": args.jitter,
            "wall_s": round(time.perf_counter() - t0, 1), "summary": summarise(results),
            "failures": [r.as_dict() for r in results if not r.success]}

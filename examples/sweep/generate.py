@@ -51,7 +51,7 @@ TRAIN = {
 }
 # two crumbs in one sweep: (fraction, offset) of each
 TRAIN_PAIRS = [((0.24, 0.012), (0.45, -0.010)), ((0.30, -0.016), (0.48, 0.006))]
-SCENE_OBJECTS = [("crumb", 0.30, 0.010), ("vase", 0.62, -0.018)]
+SCENE_OBJECTS = [("crumb", 0.30, 0.010), ("vase", 0.62, -0.018), ("crumb", 0.24, -0.012), ("crumb", 0.40, 0.016)]
 
 
 def _spec(name: str, pos) -> ObstacleSpec:

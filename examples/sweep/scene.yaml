@@ -9,6 +9,10 @@ obstacles:
   position: [0.04244, 0.01352]
 - class: vase
   position: [0.08687, -0.01589]
+- class: crumb
+  position: [0.03448, -0.00869]
+- class: crumb
+  position: [0.05716, 0.01945]
 sweep:
   table_below_plane: 0.02
   brush: {depth: 0.01, width: 0.03}

@@ -1,10 +1,27 @@
 """Trials of the sweeping task, without I/O: where the objects go, how a trial is scored, the summary.
 
-**Placements.** Each trial puts every loose object of the scene (the crumbs and the vase) near a
-place where an object of its class stood in a demonstration: one of those places at random, moved
-by up to ``jitter`` m in a random direction (uniform over the disc), turned by a random yaw. A
-draw is kept only if the objects stand at least ``min_gap`` m apart (centres) and at least
-``start_clearance`` m from the tool's start (the brush starts there), else drawn again.
+**Placements**, two rules (``wary sweep --placement``):
+
+* ``spread`` (the default, :func:`sample_spread`): 1 to 3 crumbs (as many as the scene has, at most;
+  the count uniform) and one vase, each uniformly over the *region the demonstrations cover*: the
+  axis-aligned box spanned by every place where an object stood in a demonstration, whatever its
+  class (:func:`demonstrated_region`; for the shipped ones x 31-101 mm, y -24..25 mm, along the
+  stroke from P_I at the origin to the goal in the pan at x 142 mm: crumbs were shown at 31-57 mm,
+  vases at 71-101 mm, so a crumb may now lie past the vase, or the vase before every crumb).
+  Crumbs stand at least ``crumb_gap`` m apart (centres; by default their size times 1 + sqrt 2, so
+  that the gap between two of them is at least their size whatever their yaws); the vase stands
+  off every crumb's straight line to the goal, at least ``line_clearance`` m from that segment (by
+  default the vase's radius plus the brush's half width: pushed straight, a crumb's brush would
+  miss it) and ``min_gap`` m from every crumb. The scene's crumbs a trial does not use are put
+  aside, off the work area (:data:`PARKING`, 15 cm and more from the stroke, beyond any term's
+  reach), and are not scored.
+* ``demonstrated`` (:func:`sample_placements`, the first sessions' trials): every loose object near
+  a place where an object of its class stood in a demonstration: one of those places at random,
+  moved by up to ``jitter`` m in a random direction (uniform over the disc).
+
+Either way each object gets a random yaw, and a draw is kept only if the objects stand at least
+``min_gap`` m apart (centres) and at least ``start_clearance`` m from the tool's start (the brush
+starts there), else drawn again.
 
 **Score.** A trial succeeds when every crumb ends in the pan (the simulator's ``in_pan``: centre
 over the pan's floor, resting on it) and nothing touched the vase (the simulator's touch counters
@@ -21,14 +38,24 @@ import numpy as np
 from wary.controller.tasks.sweep.scene import CRUMB, VASE
 
 
+#: Where unused crumbs are put aside, plane coordinates (m): behind the start and off to the sides,
+#: 15-21 cm from the stroke and the pan, on the simulator's 50 cm table.
+VASE_TRIES = 50  # draws of the other objects per draw of the crumbs (sample_spread)
+PARKING = np.array([[-0.08, 0.15], [-0.08, -0.15], [-0.11, 0.17], [-0.11, -0.17]])
+
+
 @dataclass(frozen=True)
 class ObjectPlacement:
-    """Where one loose object starts a trial: its id (as on ``scene/obstacles``), class, (x, y) m, yaw rad."""
+    """Where one loose object starts a trial: its id (as on ``scene/obstacles``), class, (x, y) m, yaw rad.
+
+    ``parked``: put aside for this trial (not part of it, not scored).
+    """
 
     id: str
     cls: str
     xy: np.ndarray
     yaw: float
+    parked: bool = False
 
 
 def demonstrated_places(demos) -> dict[str, np.ndarray]:
@@ -68,6 +95,102 @@ def sample_placements(rng: np.random.Generator, objects: Sequence[tuple[str, str
         if np.all(gaps >= min_gap) and np.all(np.linalg.norm(pts - start, axis=1) >= start_clearance):
             return out
     raise ValueError(f"could not place {len(objects)} objects {min_gap} m apart in {max_draws} draws")
+
+
+def demonstrated_region(places: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The box (lower (2,), upper (2,)) m spanned by every class's demonstrated positions ``places[c]`` (n, 2)."""
+    pts = np.concatenate([np.asarray(v, float).reshape(-1, 2) for v in places.values()])
+    if not len(pts):
+        raise ValueError("no demonstration shows an object: no region to place objects over")
+    return np.min(pts, axis=0), np.max(pts, axis=0)
+
+
+def segment_distance_2d(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance (m) from point ``p`` (2,) to the segment from ``a`` (2,) to ``b`` (2,)."""
+    d = b - a
+    u = 0.0 if float(d @ d) == 0.0 else float(np.clip((p - a) @ d / (d @ d), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + u * d)))
+
+
+def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
+                  region: tuple[np.ndarray, np.ndarray], *, start: np.ndarray, goal: np.ndarray,
+                  crumb_size: float = 0.010, line_clearance: float = 0.025, min_gap: float = 0.035,
+                  start_clearance: float = 0.025, max_crumbs: int = 3, max_draws: int = 10000) -> list[ObjectPlacement]:
+    """Draw one trial's placements by the ``spread`` rule (see the module docstring).
+
+    Parameters
+    ----------
+    objects: (id, class) of every loose object (crumbs and vases; in the scene's order). region: the box
+        (lower (2,), upper (2,)) m the objects are drawn over (:func:`demonstrated_region`).
+    start, goal: the tool's start and goal (2,), m. crumb_size: a crumb's side, m (the crumbs' gap is
+        ``crumb_size * (1 + sqrt 2)`` between centres). line_clearance: the vase's least distance to a crumb's
+        segment to the goal, m. min_gap: the vase's least distance to a crumb, m. start_clearance: m.
+    max_crumbs: the most crumbs a trial uses (fewer if the scene has fewer). max_draws: draws of the crumbs,
+        each with up to ``VASE_TRIES`` draws of the other objects, before giving up (ValueError).
+    """
+    crumbs = [(i, c) for i, c in objects if c == CRUMB]
+    others = [(i, c) for i, c in objects if c != CRUMB]
+    if not crumbs:
+        raise ValueError("the scene has no crumb to sweep")
+    if len(crumbs) > max_crumbs + len(PARKING):
+        raise ValueError(f"{len(crumbs)} crumbs: at most {max_crumbs + len(PARKING)} (the parking places)")
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    n = int(rng.integers(1, min(max_crumbs, len(crumbs)) + 1))
+    gap = crumb_size * (1.0 + np.sqrt(2.0))
+
+    lo, hi = (np.asarray(v, float) for v in region)
+
+    def clear(p: np.ndarray, used: list[np.ndarray]) -> bool:
+        return (np.linalg.norm(p - start) >= start_clearance and all(np.linalg.norm(p - q) >= min_gap for q in used)
+                and all(segment_distance_2d(p, q, goal) >= line_clearance for q in used))
+
+    for _ in range(max_draws):
+        used = [rng.uniform(lo, hi) for _ in range(n)]
+        if any(np.linalg.norm(p - start) < start_clearance for p in used):
+            continue
+        if any(np.linalg.norm(used[a] - used[b]) < gap for a in range(n) for b in range(a)):
+            continue
+        rest: list[np.ndarray] = []
+        for _ in range(VASE_TRIES):
+            rest = [rng.uniform(lo, hi) for _ in others]
+            if all(clear(p, used) for p in rest) and all(
+                    np.linalg.norm(rest[a] - rest[b]) >= min_gap for a in range(len(rest)) for b in range(a)):
+                break
+        else:
+            continue
+        out = [ObjectPlacement(i, c, xy, float(rng.uniform(-np.pi, np.pi))) for (i, c), xy in zip(crumbs, used)]
+        out += [ObjectPlacement(i, CRUMB, PARKING[k].copy(), 0.0, parked=True) for k, (i, _) in enumerate(crumbs[n:])]
+        out += [ObjectPlacement(i, c, xy, float(rng.uniform(-np.pi, np.pi))) for (i, c), xy in zip(others, rest)]
+        order = {oid: k for k, (oid, _) in enumerate(objects)}
+        return sorted(out, key=lambda p: order[p.id])
+    raise ValueError(f"could not place {n} crumb(s) and {len(others)} other object(s) by the spread rule "
+                     f"in {max_draws} draws")
+
+
+#: The placement rules (``wary sweep --placement``), the default first.
+PLACEMENT_RULES = ("spread", "demonstrated")
+
+
+def draw_trials(rng: np.random.Generator, rule: str, n: int, objects: Sequence[tuple[str, str]],
+                places: Mapping[str, np.ndarray], *, start: np.ndarray, goal: np.ndarray, jitter: float = 0.008,
+                min_gap: float = 0.035, line_clearance: float = 0.025) -> list[list[ObjectPlacement]]:
+    """The placements of ``n`` trials in trial order by ``rule`` (:data:`PLACEMENT_RULES`; module docstring).
+
+    ``demonstrated`` uses the scene's first crumb and puts its other crumbs aside. Parameters as
+    :func:`sample_spread` and :func:`sample_placements`; ``places`` per class (m, 2) m.
+    """
+    if rule == "spread":
+        region = demonstrated_region(places)
+        return [sample_spread(rng, objects, region, start=start, goal=goal, line_clearance=line_clearance,
+                              min_gap=min_gap) for _ in range(n)]
+    if rule != "demonstrated":
+        raise ValueError(f"unknown placement rule {rule!r} (known: {', '.join(PLACEMENT_RULES)})")
+    crumbs = [o for o in objects if o[1] == CRUMB]
+    used = [o for o in objects if o[1] != CRUMB or o is crumbs[0]]
+    aside = [ObjectPlacement(i, CRUMB, PARKING[k].copy(), 0.0, parked=True) for k, (i, _) in enumerate(crumbs[1:])]
+    order = {oid: k for k, (oid, _) in enumerate(objects)}
+    return [sorted(sample_placements(rng, used, places, start=start, jitter=jitter, min_gap=min_gap) + aside,
+                   key=lambda p: order[p.id]) for _ in range(n)]
 
 
 @dataclass
@@ -137,6 +260,7 @@ def score(index: int, placements: Sequence[ObjectPlacement], report: Mapping, to
     missing = sorted(set(start) - set(by_id))
     if missing:
         raise ValueError(f"sim/objects does not report {', '.join(missing)}")
+    placements = [p for p in placements if not p.parked]
     crumbs = {p.id: bool(by_id[p.id]["in_pan"]) for p in placements if p.cls == CRUMB}
     finals = {p.id: to_plane(np.array([by_id[p.id]["position"]]))[0] for p in placements}
     vases = [p for p in placements if p.cls == VASE]
