@@ -50,7 +50,11 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
     ids = {f"{o.class_name}_{i}": i for i, o in enumerate(layout.obstacles)}
     world.rig.place(1, [Placement(ids[p.id], to_base(p.xy, origin)[0][:2], p.yaw) for p in placements])
     world.step(300)
-    from wary.controller.tasks.sweep.passes import pass_start
+    from wary.controller.tasks.sweep.passes import pass_start, tip_keepouts
+    from wary.controller.tasks.sweep.scene import brush_extent, sweep_setup
+
+    setup = sweep_setup(scene)
+    avoid = tip_keepouts(setup.pan.walls(), brush_extent(setup.brush))
 
     active = [p.id for p in placements if p.cls == "crumb" and not p.parked]
     vases = [p.id for p in placements if p.cls == "vase"]
@@ -68,7 +72,9 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
                 pos = to_plane(world.obstacle_positions(), origin)
                 here = {o["id"]: o for o in world.rig.report(0.0)["objects"]}
                 left = {c: pos[ids[c]] for c in active if not here[c]["in_pan"]}
-                _, s = pass_start(left, [pos[ids[v]] for v in vases], np.array(scene.goal), np.array(scene.start))
+                lim = model.settings.limits
+                _, s = pass_start(left, [pos[ids[v]] for v in vases], np.array(scene.goal), np.array(scene.start),
+                                  bounds=(lim.lower, lim.upper), avoid=avoid)
                 q_start = kin.inverse_kinematics(to_base(s, origin)[0]).q
             if made > 1 or per_crumb:
                 world.reset_joints(q_start)

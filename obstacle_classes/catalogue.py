@@ -89,17 +89,21 @@ class ClassEntry:
         return self.definition.spec
 
     @property
-    def params(self) -> BaseModel:
+    def params(self) -> BaseModel | None:
+        """The plugin's parameters; None for a class whose reward is learned and not yet supplied by a model."""
         return self.definition.params
 
     def term(self, dim: int) -> Term:
         """The class's reward term for a ``dim``-dimensional model."""
+        if self.params is None:
+            raise InputError(f"class {self.name!r} has no reward yet (learned: true): run with a model that "
+                             "wary learn wrote with this class", file=self.source, field="learned")
         return self.plugin.term(self.params, dim)
 
     @property
     def reach(self) -> float:
         """Distance (m) over which the term repels (0: never, or unknown); see the module doc."""
-        return float(self.plugin.reach(self.params))
+        return 0.0 if self.params is None else float(self.plugin.reach(self.params))
 
     def shape(self, position: np.ndarray, size: np.ndarray | None = None, rotation: np.ndarray | None = None) -> Shape:
         """The geometry of one object of this class centred at ``position`` (d,), m.

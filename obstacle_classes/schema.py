@@ -15,6 +15,7 @@ collision_check: true      # optional: false for objects the robot is meant to t
 standoff: 0.0              # optional, m, with feature centre or push: aim this far behind the object
 catch: 0.0                 # optional, m, with feature push: half-width of the line behind it
 instrument: false          # optional, with feature centre: in 3-D the term acts on the whole instrument
+learned: false             # optional: true = no parameters here, the reward is what `wary learn` fits
 ```
 
 Geometry is expressed in the object's frame: its own axes (the detection's orientation; the arm
@@ -46,6 +47,12 @@ nearest point to the tool (linearised once per control step at the previous plan
 ``catch`` of the object's line is pulled only onto the line behind the object, not sideways: a
 brush holds a crumb anywhere along its face, and an attraction that kept centring the tool on a
 crumb that the brush drags sideways (friction) would chase it across the table.
+
+``learned: true`` says the class's reward is whatever ``wary learn`` fits from demonstrations: the
+file names the plugin (the form of the term) and no ``parameters``; the rest of it (geometry, margins,
+feature, standoff, catch) is set from the shapes. A model learned with the class replaces its reward
+(catalogue layer 4); without one, asking the class for its term is an error that names the file.
+A task's objects that are learned this way carry no hand-set weight or covariance.
 
 ``instrument: true`` (``feature: centre``, 3-D tasks) evaluates a repelling term at the point of the
 instrument nearest the object's centre (the shaft from the remote centre of motion to the tip), not at
@@ -120,9 +127,13 @@ class ClassSpec(BaseModel):
     standoff: float = Field(default=0.0, ge=0, le=0.5)
     catch: float = Field(default=0.0, ge=0, le=0.5)
     instrument: bool = False
+    learned: bool = False
 
     @model_validator(mode="after")
     def _standoff_needs_centre(self) -> ClassSpec:
+        if self.learned and self.parameters:
+            raise ValueError("parameters: a class with learned: true holds no reward parameters (wary learn fits "
+                             f"them); this one sets {', '.join(sorted(self.parameters))}")
         if self.instrument and self.feature != "centre":
             raise ValueError(f"instrument: only for feature centre (this class has feature {self.feature})")
         if self.standoff > 0 and self.feature not in ("centre", "push"):
@@ -138,14 +149,15 @@ class ClassDefinition:
 
     Parameters
     ----------
-    spec: the class document. params: the plugin's validated parameters.
+    spec: the class document. params: the plugin's validated parameters; None for a class whose reward is
+        learned (``learned: true``), until a model's class replaces it.
     vertices: (V, 3) mesh vertices in the object frame (scaled, re-centred), m; None unless a mesh.
     faces: (F, 3) int64 triangle vertex indices; None unless a mesh.
     file: the YAML file it came from, if any.
     """
 
     spec: ClassSpec
-    params: BaseModel
+    params: BaseModel | None
     vertices: np.ndarray | None = None
     faces: np.ndarray | None = None
     file: Path | None = None
@@ -189,7 +201,7 @@ def parse_definition(
         plugin = registry.get(spec.plugin)
     except RegistryError as exc:
         raise InputError(str(exc), file=file, field="plugin") from None
-    params = validate_model(plugin.Params, spec.parameters, file=file, prefix="parameters")
+    params = None if spec.learned else validate_model(plugin.Params, spec.parameters, file=file, prefix="parameters")
     vertices = faces = None
     if isinstance(spec.geometry, Mesh):
         base = Path(file).parent if file is not None else Path.cwd()

@@ -76,8 +76,39 @@ def test_path_frame_past_the_end_of_a_settling_rollout():
     np.testing.assert_allclose(e1, np.broadcast_to([1.0, 0.0], (3, 2)), atol=1e-2)
 
 
-def test_controller_anchor_uses_the_class_standoff_and_catch():
-    cat = sweep_catalogue()
+def _learned_crumb(tmp_path):
+    """A model folder whose learned crumb (what wary learn writes: plugin and parameters) sits over the task's."""
+    d = tmp_path / "model" / "obstacle_classes"
+    d.mkdir(parents=True)
+    (d / "crumb.yaml").write_text("name: crumb\nplugin: gaussian\nparameters:\n  weight: -24.0\n"
+                                  "  covariance: [[0.00078, 0, 0], [0, 0.00078, 0], [0, 0, 0.00078]]\n"
+                                  "  frame: path\n")
+    return tmp_path / "model"
+
+
+def test_the_task_crumb_holds_no_reward_until_learned(tmp_path):
+    task = sweep_catalogue()["crumb"]
+    assert task.spec.learned and task.params is None and task.reach == 0.0
+    with pytest.raises(InputError, match=r"crumb\.yaml.*learned.*no reward yet"):
+        task.term(2)
+    learned = sweep_catalogue(_learned_crumb(tmp_path))["crumb"]
+    assert learned.term(2).weight == pytest.approx(-24.0)
+    # the shapes' keys are the task's, inherited: standoff, catch, geometry, no safety check
+    assert learned.spec.standoff == task.spec.standoff and learned.spec.catch == task.spec.catch
+    assert learned.spec.geometry == task.spec.geometry and not learned.spec.collision_check
+
+
+def test_a_learned_class_with_parameters_is_refused(tmp_path):
+    from wary.obstacle_classes.schema import load_definition
+
+    f = tmp_path / "crumb.yaml"
+    f.write_text("name: crumb\nplugin: gaussian\nlearned: true\nparameters: {weight: -3.0}\n")
+    with pytest.raises(InputError, match=r"crumb\.yaml.*learned: true holds no reward parameters.*weight"):
+        load_definition(f)
+
+
+def test_controller_anchor_uses_the_class_standoff_and_catch(tmp_path):
+    cat = sweep_catalogue(_learned_crumb(tmp_path))
     obstacles = [SceneObstacle("crumb", np.array([0.05, 0.01])), SceneObstacle("vase", np.array([0.09, 0.0]))]
     ho = HorizonObstacles(obstacles, cat, 2, 5)
     nominal = np.column_stack([np.linspace(0, 0.14, 50), np.zeros(50)])
@@ -154,7 +185,8 @@ def test_the_task_supplies_its_own_classes():
     cat = sweep_catalogue(registry=Registry())
     assert cat["crumb"].origin == cat["vase"].origin == "supplied" and cat["crumb"].source.startswith(str(CLASS_DIR))
     # the sweeping task: the crumb attracts (never the default), nothing may touch the vase
-    assert cat["crumb"].params.weight < 0 and cat["crumb"].reach == 0 and not cat["crumb"].spec.collision_check
+    # (its reward is learned: tests/test_sweep_learning.py::test_the_task_crumb_holds_no_reward_until_learned)
+    assert cat["crumb"].spec.learned and cat["crumb"].reach == 0 and not cat["crumb"].spec.collision_check
     assert cat["vase"].params.weight > 0 and cat["vase"].spec.collision_check
     assert cat.default_name == "cat"
     names = {load_class_file(p, registry=Registry())[0].name for p in sorted(CLASS_DIR.glob("*.yaml"))}

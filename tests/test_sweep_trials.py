@@ -1,11 +1,21 @@
-"""The sweep trials' pure parts: placements near demonstrated ones, scoring from sim/objects, the summary."""
+"""The sweep trials' pure parts: the placement rules, scoring from sim/objects, the summary."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from wary.controller.formats.demonstrations import load_demo_dir
-from wary.controller.tasks.sweep.trials import ObjectPlacement, demonstrated_places, sample_placements, score, summarise
+from wary.controller.tasks.sweep.trials import (
+    ObjectPlacement,
+    demonstrated_places,
+    demonstrated_region,
+    draw_trials,
+    sample_placements,
+    sample_spread,
+    score,
+    segment_distance_2d,
+    summarise,
+)
 
 from tests.support.paths import ROOT
 
@@ -82,3 +92,70 @@ def test_score_success_and_failures():
     assert s["vase_displacement_max_m"] == pytest.approx(0.005)
     assert s["end_states"] == {"holding": 2, "stopped": 1}
     assert ok.as_dict()["success"] is True
+
+
+SCENE_OBJECTS = [("crumb_0", "crumb"), ("vase_1", "vase"), ("crumb_2", "crumb"), ("crumb_3", "crumb")]
+GOAL = np.array([0.142, 0.0])
+
+
+def test_the_spread_rule_places_one_to_three_crumbs_over_the_demonstrated_region_and_the_vase_off_their_lines():
+    places = demonstrated_places(load_demo_dir(DEMOS))
+    lo, hi = demonstrated_region(places)
+    # the box spans both classes' demonstrated places: crumbs were shown before the vases along the stroke
+    assert lo[0] == pytest.approx(places["crumb"][:, 0].min()) and hi[0] == pytest.approx(places["vase"][:, 0].max())
+    trials = draw_trials(np.random.default_rng(4), "spread", 300, SCENE_OBJECTS, places, start=np.zeros(2), goal=GOAL)
+    counts = {1: 0, 2: 0, 3: 0}
+    crumb_beyond_a_vase = 0
+    for pl in trials:
+        assert [p.id for p in pl] == [i for i, _ in SCENE_OBJECTS]  # the scene's order
+        used = [p for p in pl if p.cls == "crumb" and not p.parked]
+        parked = [p for p in pl if p.parked]
+        vase = next(p for p in pl if p.cls == "vase")
+        counts[len(used)] += 1
+        assert len(used) + len(parked) == 3 and not vase.parked
+        for p in [*used, vase]:
+            assert np.all(p.xy >= lo - 1e-12) and np.all(p.xy <= hi + 1e-12)
+        for p in parked:  # put aside far from the stroke and the pan
+            assert min(abs(p.xy[1]), np.linalg.norm(p.xy - GOAL)) >= 0.15
+        for a in range(len(used)):
+            for b in range(a):
+                assert np.linalg.norm(used[a].xy - used[b].xy) >= 0.010 * (1 + np.sqrt(2)) - 1e-12
+        for c in used:
+            assert segment_distance_2d(vase.xy, c.xy, GOAL) >= 0.025 - 1e-12
+            assert np.linalg.norm(vase.xy - c.xy) >= 0.035 - 1e-12
+            crumb_beyond_a_vase += c.xy[0] > vase.xy[0]
+    assert min(counts.values()) > 60, counts  # 1, 2 and 3 crumbs each about a third of the trials
+    assert crumb_beyond_a_vase > 50  # harder than the demonstrations: crumbs past the vase, too
+    again = draw_trials(np.random.default_rng(4), "spread", 300, SCENE_OBJECTS, places, start=np.zeros(2), goal=GOAL)
+    assert all(np.array_equal(p.xy, q.xy) for a, b in zip(trials, again, strict=True)
+               for p, q in zip(a, b, strict=True))
+
+
+def test_the_demonstrated_rule_uses_the_first_crumb_and_puts_the_others_aside():
+    places = demonstrated_places(load_demo_dir(DEMOS))
+    pl = draw_trials(np.random.default_rng(3), "demonstrated", 1, SCENE_OBJECTS, places, start=np.zeros(2),
+                     goal=GOAL)[0]
+    first = sample_placements(np.random.default_rng(3), OBJECTS, places, start=np.zeros(2))
+    assert [p.id for p in pl] == ["crumb_0", "vase_1", "crumb_2", "crumb_3"]
+    assert np.array_equal(pl[0].xy, first[0].xy) and np.array_equal(pl[1].xy, first[1].xy)  # the old trials
+    assert [p.parked for p in pl] == [False, False, True, True]
+    with pytest.raises(ValueError, match="unknown placement rule 'anywhere'"):
+        draw_trials(np.random.default_rng(3), "anywhere", 1, SCENE_OBJECTS, places, start=np.zeros(2), goal=GOAL)
+
+
+def test_the_spread_rule_says_when_it_cannot_place():
+    tiny = (np.array([0.05, 0.0]), np.array([0.052, 0.002]))  # no room for a vase off a crumb's line
+    with pytest.raises(ValueError, match="could not place 1 crumb"):
+        sample_spread(np.random.default_rng(0), [("crumb_0", "crumb"), ("vase_1", "vase")], tiny, start=np.zeros(2),
+                      goal=GOAL, max_draws=20)
+    with pytest.raises(ValueError, match="no crumb"):
+        sample_spread(np.random.default_rng(0), [("vase_1", "vase")], tiny, start=np.zeros(2), goal=GOAL)
+
+
+def test_a_parked_crumb_is_not_scored():
+    parked = [*PLACED, ObjectPlacement("crumb_2", "crumb", np.array([-0.08, 0.15]), 0.0, parked=True)]
+    doc = report((0.085, 0.0), True, (0.025, -0.02), {})
+    doc["objects"].append({"id": "crumb_2", "class": "crumb", "position": [-0.145, 0.15, -0.166], "in_pan": False,
+                           "touches": {}})
+    res = score(0, parked, doc, to_plane, time_s=4.2, end_state="holding")
+    assert res.crumbs_in_pan == {"crumb_0": True} and "crumb_2" not in res.placements and res.success

@@ -1,7 +1,7 @@
 """``wary sweep`` end to end: learn, the simulator and the controller as processes over Zenoh, two trials.
 
 The controller (``wary run``) is what moves the arm while it sweeps: the orchestrator only lifts and
-lowers the brush with ``move_cp`` between trials, places the objects and sends the goal. Both tests
+lowers the brush with ``move_cp`` between passes, places the objects and sends the goal. Both tests
 share one cache folder, so the model is learned once (by the first).
 """
 
@@ -33,25 +33,32 @@ def _sweep(cache_dir, *args):
     return proc, doc
 
 
-@pytest.mark.slow  # 35 s; test_two_pairs_share_the_trials runs trials through the stack in make test
-def test_two_sweeps_through_the_whole_stack(tmp_path, cache_dir):
+def test_two_harder_trials_through_the_whole_stack(tmp_path, cache_dir):
+    """The spread rule's first two trials of seed 0 (3 and 2 crumbs, the vase among them): every crumb must end
+    in the pan, one pass per crumb at most plus one, and nothing may touch the vase."""
     out = tmp_path / "trial.png"
     # --stale-after 0.25: this 2-core machine runs other suites beside it, and a controller starved of the arm's
     # state for 50 ms stops (three times in a row ends the trial); what is tested here is the sweep
-    proc, doc = _sweep(cache_dir, "--trials", "2", "--seed", "3", "--stale-after", "0.25", "--plot", str(out))
+    proc, doc = _sweep(cache_dir, "--trials", "2", "--seed", "0", "--stale-after", "0.25", "--plot", str(out))
     s = doc["summary"]
-    assert s["trials"] == 2 and len(doc["trials"]) == 2
-    assert s["trials_touching_vase"] == 0, doc["trials"]
-    assert s["crumbs_in_pan"] == s["crumbs"] == 2, doc["trials"]
+    assert doc["placement"] == "spread" and s["trials"] == 2 and len(doc["trials"]) == 2
+    assert [len(t["crumbs_in_pan"]) for t in doc["trials"]] == [3, 2]  # harder: several crumbs
+    assert s["trials_touching_vase"] == 0 and s["vase_contact_steps"] == 0, doc["trials"]
+    assert s["crumbs_in_pan"] == s["crumbs"] == 5, doc["trials"]
     assert proc.returncode == 0 and doc["exit_status"] == 0
     for t in doc["trials"]:
         assert not t["error"], t
         assert t["end_state"] in ("holding", "stopped"), t
         assert t["vase_displacement_m"]["vase_1"] < 1e-3
-        # the crumb was swept: it is far from where it was placed, and its path says how it went
-        assert np.linalg.norm(np.subtract(t["crumb_final"]["crumb_0"], t["placements"]["crumb_0"])) > 0.05, t
-        path = np.array(t["crumb_paths"]["crumb_0"])
-        assert len(path) > 10 and np.linalg.norm(path[0] - t["placements"]["crumb_0"]) < 0.003
+        assert 1 <= len(t["passes"]) <= len(t["crumbs_in_pan"]) + 1, t["passes"]
+        assert all(p["end_state"] in ("holding", "stopped") for p in t["passes"]), t["passes"]
+        for cid, start in t["placements"].items():
+            if not cid.startswith("crumb"):
+                continue
+            # each crumb was swept: it is far from where it was placed, and its path says how it went
+            assert np.linalg.norm(np.subtract(t["crumb_final"][cid], start)) > 0.03, t
+            path = np.array(t["crumb_paths"][cid])
+            assert len(path) > 10 and np.linalg.norm(path[0] - start) < 0.003
         assert t["min_vase_distance_m"] > 0.03  # the brush kept away from the vase
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and doc["figure"] == str(out)
     assert "learned" in proc.stderr  # the first run learned the model into the cache folder
@@ -61,12 +68,13 @@ def test_two_pairs_share_the_trials(cache_dir):
     """``--jobs 2``: one trial on each simulator + controller pair, the results merged in trial order, the exit
     status the summary's. Four processes at 500 Hz share this machine's 2 cores (and other suites), so the
     controllers wait 0.5 s before calling the arm's state stale, and the crumbs are not required here."""
-    proc, doc = _sweep(cache_dir, "--trials", "2", "--jobs", "2", "--stale-after", "0.5", "--seed", "3")
+    proc, doc = _sweep(cache_dir, "--trials", "2", "--jobs", "2", "--stale-after", "0.5", "--seed", "3",
+                       "--placement", "demonstrated")  # one crumb, one pass each: the pool is the subject
     assert doc["jobs"] == 2 and [t["index"] for t in doc["trials"]] == [0, 1]
     assert sorted(t["pair"] for t in doc["trials"]) == [0, 1]
     s = doc["summary"]
     assert s["trials_touching_vase"] == 0, doc["trials"]
     assert doc["exit_status"] == (0 if s["crumb_share"] >= 0.9 else 1)
-    # the model is learned into (or, after the slow test above, read from) the cache folder, once for both pairs
+    # the model is learned into (or, after the test above, read from) the cache folder, once for both pairs
     assert ("cached" in proc.stderr) != ("learning: nominal skill" in proc.stderr), proc.stderr[-3000:]
     assert len(list(cache_dir.rglob("skill.yaml"))) == 1

@@ -20,15 +20,18 @@ name = "sweep"
 
 
 def add_parser(sub) -> None:
+    from wary.controller.tasks.sweep.trials import PLACEMENT_RULES
+
     p = sub.add_parser(
         name,
         help="the sweeping task: learn, start the simulator and the controller, sweep crumbs into the pan",
         description=(
             "Learn from examples/sweep/demos (cached after the first run), start `wary sim` with the sweep scene "
-            "(a brush on the tool, a dust pan, a crumb and a vase) and `wary run` as processes, then run trials: "
-            "each places the crumb and the vase near demonstrated places, lowers the brush onto the start and sends "
-            "the dust pan as the goal. Reports per trial whether the crumb ended in the pan, every touch of the vase, "
-            "how far the vase moved and the time; then a summary."
+            "(a brush on the tool, a dust pan, crumbs and a vase) and `wary run` as processes, then run trials: "
+            "each places 1-3 crumbs and the vase over the region the demonstrations cover and sweeps once per crumb: "
+            "it lowers the brush behind the crumb nearest the pan and sends the dust pan as the goal. Reports per "
+            "trial whether each crumb ended in the pan, every touch of the vase, how far the vase moved and the "
+            "time; then a summary."
         ),
     )
     p.add_argument("--trials", type=int, default=10, metavar="N", help="number of trials (default 10)")
@@ -48,8 +51,13 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the results as one JSON object on stdout")
     p.add_argument("--plot", metavar="OUT.png", help="write a top view of one trial (brush, crumb, vase, pan)")
     p.add_argument("--plot-trial", type=int, default=0, metavar="K", help="which trial --plot draws (default 0)")
+    p.add_argument("--placement", choices=PLACEMENT_RULES, default=PLACEMENT_RULES[0],
+                   help="spread: 1-3 crumbs and the vase anywhere over the demonstrated region, the vase off the "
+                        "crumbs' lines to the pan (default); demonstrated: one crumb and the vase near "
+                        "demonstrated places (--jitter)")
     p.add_argument("--jitter", type=float, default=0.008, metavar="M",
-                   help="how far (m) each object is moved from a demonstrated place (default 0.008)")
+                   help="with --placement demonstrated: how far (m) each object is moved from a demonstrated "
+                        "place (default 0.008)")
     p.add_argument("--demos", metavar="DIR", help="demonstrations to learn from (default examples/sweep/demos)")
     p.add_argument("--scene", metavar="SCENE.yaml", help="the sweep scene (default examples/sweep/scene.yaml)")
     p.add_argument("--model", metavar="MODEL_DIR", help="use this model instead of learning (or the cached one)")
@@ -82,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.plot_trial < args.trials:
         raise InputError(f"expected a trial number below --trials {args.trials}, got {args.plot_trial}",
                          field="--plot-trial")
-    opts = SweepOptions(trials=args.trials, seed=args.seed, gui=args.gui, jitter=args.jitter, jobs=args.jobs,
+    opts = SweepOptions(trials=args.trials, seed=args.seed, gui=args.gui, placement=args.placement,
+                        jitter=args.jitter, jobs=args.jobs,
                         cache_root=None if args.cache_dir is None else Path(args.cache_dir),
                         model=None if args.model is None else Path(args.model),
                         plot=None if args.plot is None else Path(args.plot), plot_trial=args.plot_trial,

@@ -48,18 +48,27 @@ def plot_trial(out: str | Path, scene, data: dict, result, model_dir: str | Path
         from wary.controller.model.files import read_model
 
         model = read_model(model_dir)
-        nominal = model.skill.rollout(start, goal, scene.duration or model.duration, model.settings.dt).x
-        ax.plot(nominal[:, 0] * mm, nominal[:, 1] * mm, "--", color="green", lw=1.0, label="nominal sweep (skill)")
-    tool = np.asarray(data["tool"])
+        firsts = [np.asarray(s)[0] for s in data.get("strokes", []) if len(s)] or [start]
+        for i, s0 in enumerate(firsts):
+            nominal = model.skill.rollout(s0, goal, scene.duration or model.duration, model.settings.dt).x
+            ax.plot(nominal[:, 0] * mm, nominal[:, 1] * mm, "--", color="green", lw=1.0,
+                    label="nominal sweep (skill) from each start" if i == 0 else None)
+    strokes = [np.asarray(s) for s in data.get("strokes", [data["tool"]]) if len(s)]
     b = setup.brush
-    if len(tool):
-        outline = brush_outline(b)
+    outline = brush_outline(b)
+    colours = ["darkorange", "purple", "teal", "saddlebrown"]
+    for i, tool in enumerate(strokes):
+        colour = colours[i % len(colours)]
         for p in tool[:: max(1, len(tool) // 25)]:
-            ax.add_patch(Polygon((outline + p) * mm, closed=True, fill=False, ec="goldenrod", lw=0.6, alpha=0.6,
+            ax.add_patch(Polygon((outline + p) * mm, closed=True, fill=False, ec=colour, lw=0.5, alpha=0.45,
                                  zorder=2))
-        ax.plot(tool[:, 0] * mm, tool[:, 1] * mm, color="darkorange", lw=1.8, zorder=3,
-                label="tool tip (measured_cp), brush outline")
+        ax.plot(tool[:, 0] * mm, tool[:, 1] * mm, color=colour, lw=1.8, zorder=3,
+                label=f"pass {i + 1}: tool tip (measured_cp), brush outline" if len(strokes) > 1
+                else "tool tip (measured_cp), brush outline")
+        ax.plot(tool[0, 0] * mm, tool[0, 1] * mm, "o", color=colour, ms=5, zorder=3)
     for pl in data["placements"]:
+        if getattr(pl, "parked", False):
+            continue
         track = np.asarray(data["tracks"].get(pl.id, np.zeros((0, 2))))
         if pl.cls == CRUMB:
             if len(track):
@@ -78,9 +87,9 @@ def plot_trial(out: str | Path, scene, data: dict, result, model_dir: str | Path
     ax.annotate("P_I", start * mm, textcoords="offset points", xytext=(-18, -14))
     ax.plot(*(goal * mm), "k*", ms=10)
     ax.annotate("goal", goal * mm, textcoords="offset points", xytext=(-10, -16))
-    crumbs = ", ".join(f"{k} {'in the pan' if v else 'NOT in the pan'}" for k, v in result.crumbs_in_pan.items())
-    ax.set_title(f"wary sweep, trial {result.index}: {crumbs}; vase touched {result.vase_contacts} steps; "
-                 f"{result.time_s:.1f} s", fontsize=10)
+    crumbs = ", ".join(f"{k} {'in' if v else 'NOT in'}" for k, v in result.crumbs_in_pan.items())
+    ax.set_title(f"wary sweep, trial {result.index}: {crumbs} the pan; vase touched {result.vase_contacts} steps; "
+                 f"{len(result.passes) or 1} pass(es), {result.time_s:.1f} s", fontsize=10)
     ax.set_xlabel("x [mm] (task plane)")
     ax.set_ylabel("y [mm]")
     ax.set_aspect("equal")

@@ -9,15 +9,17 @@
    or ``jobs`` pairs on their own ports that share the trials (:mod:`.pool`; the placements are drawn
    in trial order first, so trial k is the same for any number of pairs).
 3. **Each trial**, as an operator would: lift the brush (``move_cp``) 5 cm above the start, ask the
-   simulator to put the objects at new places near demonstrated ones (``<arm>/sim/place_objects``,
-   :mod:`.trials`), lower the brush onto the table at the start, send the dust pan goal on
-   ``controller/goal`` and wait for the controller to finish (``holding``, or ``stopped`` after
-   settling; a protective stop is a pause, not an end). If the controller stops for a transient
-   reason (the arm's state went stale, a tracking error: this 2-core machine is shared), the goal is
-   sent again from where the arm is, at most ``MAX_RESUMES`` times, and the trial reports it. Only
-   the controller moves the arm while it sweeps. The trial is scored from the simulator's
-   ``<arm>/sim/objects`` report: each crumb in the pan, every touch of the vase, how far the vase
-   moved, the time from the goal to the end.
+   simulator to put the objects at the trial's places (``<arm>/sim/place_objects``, :mod:`.trials`;
+   by default 1-3 crumbs and the vase over the demonstrated region), then sweep once per crumb
+   (:mod:`.passes`): lower the brush onto the table behind the crumb nearest the pan still out of
+   it, send the dust pan goal on ``controller/goal`` and wait for the controller to finish
+   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift, and
+   the next crumb, until every crumb is in the pan or ``EXTRA_PASSES`` passes beyond one per crumb
+   are spent. If the controller stops for a transient reason (the arm's state went stale, a
+   tracking error: this 2-core machine is shared), the goal is sent again from where the arm is, at
+   most ``MAX_RESUMES`` times in a trial, and the trial reports it. Only the controller moves the arm
+   while it sweeps. The trial is scored from the simulator's ``<arm>/sim/objects`` report: each
+   crumb in the pan, every touch of the vase, how far the vase moved, the time the controller swept.
 4. **Report** per trial and a summary (JSON with ``--json``), and optionally a top view of one trial
    (:mod:`.figure`). Everything is shut down at the end, whatever happens.
 """
@@ -35,23 +37,27 @@ from pathlib import Path
 import numpy as np
 from wary.controller.base.errors import WaryError
 from wary.controller.tasks.sweep.model import DEFAULT_SKILL
+from wary.controller.tasks.sweep.passes import pass_start, tip_keepouts
 from wary.controller.tasks.sweep.pool import run_pooled
-from wary.controller.tasks.sweep.scene import CRUMB
+from wary.controller.tasks.sweep.scene import CRUMB, brush_extent
 from wary.controller.tasks.sweep.trials import (
+    PLACEMENT_RULES,
     ObjectPlacement,
     TrialResult,
     demonstrated_places,
-    sample_placements,
+    draw_trials,
     score,
     summarise,
     thin_path,
 )
 
-LIFT = 0.05  # m above the plane while the objects are placed
+LIFT = 0.05  # m above the plane while the objects are placed and between passes
+TRANSIT_STEP = 0.03  # m: moves above the table go in move_cp steps this long (see _transit)
 PAUSE_PREFIXES = ("protective stop", "scene/obstacles: malformed")  # stopped, but the motion resumes
 ARRIVE_TOLERANCE = 0.001  # m, for move_cp onto the start
 TRANSIENT_PREFIXES = ("arm state stale", "tracking error")  # stops worth sending the goal again for
 MAX_RESUMES = 3
+EXTRA_PASSES = 1  # passes a trial may make beyond one per crumb (:mod:`.passes`)
 GUI_STALE_AFTER = 0.25  # s, wary run --stale-after with --gui (default 0.05)
 
 
@@ -68,7 +74,8 @@ def examples_root() -> Path:
 class SweepOptions:
     """Options of ``wary sweep``: what to run, how many trials, where the placements come from, outputs.
 
-    ``jitter``, ``min_gap``: m (:func:`.trials.sample_placements`). ``timeout``: s per stage.
+    ``placement``: the rule (:data:`.trials.PLACEMENT_RULES`). ``jitter``, ``min_gap``: m (:mod:`.trials`).
+    ``timeout``: s per stage.
     ``stale_after``: the controllers' ``--stale-after`` (s; None: theirs, or ``GUI_STALE_AFTER`` with ``gui``).
     ``skill``: the nominal skill learned (``dmp``, ``dsgmr``; not used with ``model``).
     ``plot``: a PNG of trial ``plot_trial`` (None: no figure). ``jobs``: simulator + controller pairs
@@ -80,6 +87,7 @@ class SweepOptions:
     trials: int = 10
     seed: int = 0
     gui: bool = False
+    placement: str = PLACEMENT_RULES[0]
     jitter: float = 0.008
     min_gap: float = 0.035
     cache_root: Path | None = None
@@ -111,6 +119,8 @@ class _Stack:
     sim: object
     ctl: object
     client: object
+    workspace: tuple[np.ndarray, np.ndarray] | None = None  # the model's box, task coordinates (m)
+    avoid: tuple = ()  # boxes where no pass may set the tip down (passes.tip_keepouts of the pan's walls)
 
 
 def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
@@ -148,6 +158,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
                                         skill=opts.skill)
         say(f"model: {model_dir} ({'cached' if cached else f'learned in {time.monotonic() - t0:.0f} s'})")
     places = demonstrated_places(load_demo_dir(opts.demos))
+    workspace = _workspace(model_dir)
+    avoid = tuple(tip_keepouts(setup.pan.walls(), brush_extent(setup.brush)))
     objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
                if setup.object_for(o.class_name) is not None]
     if not objects:
@@ -155,8 +167,11 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
     start, goal = np.array(scene.start, float), np.array(scene.goal, float)
     rng = np.random.default_rng(opts.seed)
     # drawn in trial order before any trial runs: trial k is the same whatever --jobs is
-    draws = [sample_placements(rng, objects, places, start=start, jitter=opts.jitter, min_gap=opts.min_gap)
-             for _ in range(opts.trials)]
+    try:
+        draws = draw_trials(rng, opts.placement, opts.trials, objects, places, start=start, goal=goal,
+                            jitter=opts.jitter, min_gap=opts.min_gap, line_clearance=_line_clearance(setup))
+    except ValueError as exc:
+        raise InputError(str(exc), file=opts.scene, field="obstacles") from None
     start3, goal3 = to_base(start, origin)[0], to_base(goal, origin)[0]
     po = [str(v) for v in origin]
     jobs = max(1, min(opts.jobs, opts.trials))
@@ -181,7 +196,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             sim.start()
             ctl.start()
             client = SweepClient([loopback(sim_port), loopback(ctl_port)])
-            stack = _Stack(sim, ctl, client)
+            stack = _Stack(sim, ctl, client, workspace, avoid)
             _wait_up(stack, opts.timeout)
             if not client.enable_and_home(opts.timeout):
                 raise _fail(f"the arm did not enable and home: {client.state}", sim)
@@ -217,7 +232,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
     ctl_log = "\n".join(logs[j] for j in sorted(logs) if logs[j])
     summary = summarise(results)
     doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
-           "scene": str(opts.scene), "seed": opts.seed, "jitter_m": opts.jitter, "jobs": jobs,
+           "scene": str(opts.scene), "seed": opts.seed, "placement": opts.placement, "jitter_m": opts.jitter,
+           "jobs": jobs,
            "skill": _skill_kind(model_dir)}
     if opts.plot is not None and "data" in figure_data:
         from wary.controller.tasks.sweep.figure import plot_trial
@@ -228,6 +244,27 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
     if any(r.end_state == "fault" for r in results):
         say("controller log (last lines):\n" + "\n".join(ctl_log.splitlines()[-20:]))
     return doc
+
+
+def _line_clearance(setup) -> float:
+    """The vase's least distance to a crumb's line to the goal (m): its radius plus the brush's half width."""
+    from wary.controller.tasks.sweep.scene import VASE
+
+    vase = setup.object_for(VASE)
+    if vase is None:
+        return setup.brush.width / 2
+    radius = getattr(vase, "radius", None)
+    if radius is None:
+        radius = float(np.max(vase.extents()[:2])) / 2
+    return float(radius) + setup.brush.width / 2
+
+
+def _workspace(model_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The model's workspace box (lower, upper) in task coordinates, m: where the controller accepts the tool."""
+    from wary.controller.model.files import read_model
+
+    limits = read_model(model_dir).settings.limits
+    return np.asarray(limits.lower, float), np.asarray(limits.upper, float)
 
 
 def _skill_kind(model_dir: Path) -> str:
@@ -258,62 +295,143 @@ def _alive(stack: _Stack) -> None:
 def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, start3, goal3, opts: SweepOptions,
            to_base, to_plane) -> tuple[TrialResult, dict]:
     from wary.controller.client.controller import wait_until
+    from wary.controller.service.goals import fmt_mm
 
     c = stack.client
     up = np.array([0.0, 0.0, LIFT])
-    here = c.position()
-    if here[2] < start3[2] + LIFT - 0.002 and not c.move_to(here + up, ARRIVE_TOLERANCE, opts.timeout):
-        raise _fail(f"trial {k}: lifting the brush did not arrive (arm at {c.position()})", stack.sim)
-    if not c.move_to(start3 + up, ARRIVE_TOLERANCE, opts.timeout):
+    _lift(stack, k, opts, start3[2])
+    if not _transit(c, start3 + up, opts.timeout):
         raise _fail(f"trial {k}: move_cp above the start did not arrive (arm at {c.position()})", stack.sim)
     seq = k + 1
     c.place(seq, {p.id: (to_base(p.xy, origin)[0], p.yaw) for p in placements})
     if c.wait_placed(seq, opts.timeout) is None:
         _alive(stack)
         raise _fail(f"trial {k}: the simulator did not place the objects", stack.sim)
-    if not c.move_to(start3, ARRIVE_TOLERANCE, opts.timeout):
-        raise _fail(f"trial {k}: move_cp onto the start did not arrive (arm at {c.position()})", stack.sim)
-    if not wait_until(lambda: c.status is not None and c.status["arm_problem"] == "", 5.0):
-        raise _fail(f"trial {k}: the controller does not see a ready arm: {c.status and c.status['arm_problem']}",
-                    stack.ctl)
+    active = [p.id for p in placements if p.cls == CRUMB and not p.parked]
+    vases = [p.id for p in placements if p.cls != CRUMB]
+    workspace = stack.workspace
     before = c.fresh_status() or c.status
     pauses = before["counts"]["pauses"]
     c.start_recording()
-    t_goal = time.monotonic()
     resumes: list[str] = []
-    while True:
-        end, taken = _send_goal(stack, goal3, opts.timeout)
-        if taken is None:
-            raise _fail(f"trial {k}: the controller did not take the goal", stack.ctl)
-        reason = "" if end is None else end.get("reason", "")
-        if (end is not None and end["state"] == "stopped" and reason.startswith(TRANSIENT_PREFIXES)
-                and len(resumes) < MAX_RESUMES):
-            resumes.append(reason)
-            time.sleep(0.2)
-            continue
-        break
-    t_end = time.monotonic() - t_goal
+    passes: list[dict] = []
+    failed = ""
+    t_sweeping = 0.0
+    end, taken, report = None, True, None
+    for n in range(len(active) + EXTRA_PASSES):
+        report = c.fresh_objects()
+        if report is None:
+            raise _fail(f"trial {k}: no sim/objects report", stack.sim)
+        where = {o["id"]: to_plane(np.array([o["position"]]), origin)[0] for o in report["objects"]}
+        left = {cid: where[cid] for cid in active if not _in_pan(report, cid)}
+        if n and not left:
+            break
+        target, start = pass_start(left, [where[v] for v in vases], to_plane(goal3[None], origin)[0],
+                                   to_plane(start3[None], origin)[0], bounds=workspace, avoid=stack.avoid)
+        s3 = to_base(start, origin)[0]
+        if n:
+            _lift(stack, k, opts, start3[2])
+        if not _transit(c, s3 + up, opts.timeout):
+            raise _fail(f"trial {k}: move_cp above pass {n}'s start did not arrive (arm at {c.position()})", stack.sim)
+        if not c.move_to(s3, ARRIVE_TOLERANCE, opts.timeout):
+            # set down on something (a crumb, the pan): this trial's failure, not the stack's; lifted again
+            failed = f"pass {n}: move_cp onto its start {fmt_mm(start)} did not arrive (arm at {c.position()})"
+            _lift(stack, k, opts, start3[2])
+            break
+        if not wait_until(lambda: c.status is not None and c.status["arm_problem"] == "", 5.0):
+            raise _fail(f"trial {k}: the controller does not see a ready arm: {c.status and c.status['arm_problem']}",
+                        stack.ctl)
+        t_goal = time.monotonic()
+        while True:
+            end, taken = _send_goal(stack, goal3, opts.timeout)
+            if taken is None:
+                raise _fail(f"trial {k}: the controller did not take the goal", stack.ctl)
+            reason = "" if end is None else end.get("reason", "")
+            if (end is not None and end["state"] == "stopped" and reason.startswith(TRANSIENT_PREFIXES)
+                    and len(resumes) < MAX_RESUMES):
+                resumes.append(reason)
+                time.sleep(0.2)
+                continue
+            break
+        t_pass = time.monotonic() - t_goal
+        t_sweeping += t_pass
+        passes.append({"crumb": target, "start": [round(float(v), 5) for v in start], "time_s": round(t_pass, 3),
+                       "end_state": end["state"] if end is not None else "timeout"})
+        _alive(stack)
+        if end is None or end["state"] == "fault":
+            break
+        time.sleep(0.3)  # let the objects come to rest
     path3 = c.stop_recording()
     _alive(stack)
-    time.sleep(0.3)  # let the objects come to rest
     report = c.fresh_objects()
     if report is None:
         raise _fail(f"trial {k}: no sim/objects report", stack.sim)
-    tool = to_plane(path3, origin) if len(path3) else np.zeros((0, 2))
+    # the strokes: the tool on the table (the lifts and the moves between passes are above it)
+    on_table = path3[np.abs(path3[:, 2] - start3[2]) < LIFT / 4] if len(path3) else path3
+    tool = to_plane(on_table, origin) if len(on_table) else np.zeros((0, 2))
     if end is None:
         state = (c.status or {}).get("state", "?")
         reason = "timeout" if taken else f"goal rejected: {(c.status or {}).get('reason', '')}"
     else:
         state, reason = end["state"], end.get("reason", "")
-    res = score(k, placements, report, lambda p: to_plane(p, origin), time_s=t_end, end_state=state,
+    res = score(k, placements, report, lambda p: to_plane(p, origin), time_s=t_sweeping, end_state=state,
                 end_reason=reason, protective_stops=(c.status or before)["counts"]["pauses"] - pauses,
                 tool_path=tool)
     res.resumes = resumes
+    res.passes = passes
     if end is None:
         res.error = reason
+    if failed:
+        res.error = failed
     tracks = {p.id: to_plane(c.track(p.id), origin) if len(c.track(p.id)) else np.zeros((0, 2)) for p in placements}
-    res.crumb_paths = {p.id: thin_path(tracks[p.id]) for p in placements if p.cls == CRUMB}
-    return res, {"tool": tool, "tracks": tracks, "placements": placements, "report": report}
+    res.crumb_paths = {p.id: thin_path(tracks[p.id]) for p in placements if p.cls == CRUMB and not p.parked}
+    strokes = _strokes(path3, start3[2], origin, to_plane)
+    return res, {"tool": tool, "strokes": strokes, "tracks": tracks, "placements": placements, "report": report}
+
+
+def _in_pan(report: dict, oid: str) -> bool:
+    return any(o["id"] == oid and o["in_pan"] for o in report["objects"])
+
+
+def _lift(stack: _Stack, k: int, opts: SweepOptions, z: float) -> None:
+    """Lift the brush straight up from where it is to ``LIFT`` m above the table's height ``z`` (m, base frame)."""
+    c = stack.client
+    here = c.position()
+    if here[2] < z + LIFT - 0.002 and not c.move_to(here + np.array([0.0, 0.0, LIFT]), ARRIVE_TOLERANCE,
+                                                    opts.timeout):
+        raise _fail(f"trial {k}: lifting the brush did not arrive (arm at {c.position()})", stack.sim)
+
+
+def _transit(c, target: np.ndarray, timeout: float) -> bool:
+    """Move the lifted brush to ``target`` (3,) m in straight steps of at most ``TRANSIT_STEP``; whether it arrived.
+
+    The simulator's (and the dVRK's) ``move_cp`` interpolates in joint space: about the remote centre of
+    motion one 17 cm move at 5 cm above the plane sags by up to 39 mm in the middle, which would drag the
+    brush (hanging 20 mm below the tip) through the vase; in 3 cm steps the sag stays under 3 mm.
+    """
+    here = c.position()
+    n = max(1, int(np.ceil(np.linalg.norm((target - here)[:2]) / TRANSIT_STEP)))
+    for i in range(1, n + 1):
+        if not c.move_to(here + (target - here) * i / n, ARRIVE_TOLERANCE, timeout):
+            return False
+    return True
+
+
+def _strokes(path3: np.ndarray, z: float, origin, to_plane) -> list[np.ndarray]:
+    """The recorded tool path (n, 3) m cut into its strokes on the table (each (m, 2) m, plane coordinates)."""
+    if not len(path3):
+        return []
+    low = np.abs(path3[:, 2] - z) < LIFT / 4
+    out, cur = [], []
+    for p, is_low in zip(path3, low, strict=True):
+        if is_low:
+            cur.append(p)
+        elif cur:
+            out.append(cur)
+            cur = []
+    if cur:
+        out.append(cur)
+    return [to_plane(np.array(s), origin) for s in out if len(s) > 1]
 
 
 def _send_goal(stack: _Stack, goal3: np.ndarray, timeout: float) -> tuple[dict | None, bool | None]:

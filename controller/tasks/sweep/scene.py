@@ -62,6 +62,12 @@ class BrushSpec(BaseModel):
     damping: float = Field(5.0, ge=0)
 
 
+def brush_extent(brush: BrushSpec) -> tuple[np.ndarray, np.ndarray]:
+    """The brush's footprint about the tool tip: (lower (2,), upper (2,)) m, its V face's ends included."""
+    ahead = brush.depth / 2 + brush.width / 2 * np.tan(brush.v_angle)
+    return np.array([-brush.depth / 2, -brush.width / 2]), np.array([ahead, brush.width / 2])
+
+
 class PanSpec(BaseModel):
     """The dust pan: ``mouth`` (2,) m in plane coordinates; inner ``depth`` (x) and ``width`` (y), walls, m."""
 
@@ -78,6 +84,14 @@ class PanSpec(BaseModel):
         """The floor's inner rectangle in plane coordinates: lower and upper corners (2,), m."""
         m = np.asarray(self.mouth, float)
         return m + np.array([0.0, -self.width / 2]), m + np.array([self.depth, self.width / 2])
+
+    def walls(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The walls' footprints in plane coordinates: (lower (2,), upper (2,)) m each (two sides, the back)."""
+        lo, hi = self.inner()
+        t = self.wall_thickness
+        return [(np.array([lo[0], hi[1]]), np.array([hi[0] + t, hi[1] + t])),
+                (np.array([lo[0], lo[1] - t]), np.array([hi[0] + t, lo[1]])),
+                (np.array([hi[0], lo[1] - t]), np.array([hi[0] + t, hi[1] + t]))]
 
     def contains(self, point: np.ndarray) -> bool:
         """Whether a plane point (2,) m lies over the pan's floor (inside the walls, past the mouth)."""

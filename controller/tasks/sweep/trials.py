@@ -37,7 +37,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from wary.controller.tasks.sweep.scene import CRUMB, VASE
 
-
 #: Where unused crumbs are put aside, plane coordinates (m): behind the start and off to the sides,
 #: 15-21 cm from the stroke and the pan, on the simulator's 50 cm table.
 VASE_TRIES = 50  # draws of the other objects per draw of the crumbs (sample_spread)
@@ -158,9 +157,12 @@ def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
                 break
         else:
             continue
-        out = [ObjectPlacement(i, c, xy, float(rng.uniform(-np.pi, np.pi))) for (i, c), xy in zip(crumbs, used)]
-        out += [ObjectPlacement(i, CRUMB, PARKING[k].copy(), 0.0, parked=True) for k, (i, _) in enumerate(crumbs[n:])]
-        out += [ObjectPlacement(i, c, xy, float(rng.uniform(-np.pi, np.pi))) for (i, c), xy in zip(others, rest)]
+        out = [ObjectPlacement(i, c, xy, float(rng.uniform(-np.pi, np.pi)))
+               for (i, c), xy in zip(crumbs[:n], used, strict=True)]
+        out += [ObjectPlacement(i, CRUMB, PARKING[k].copy(), 0.0, parked=True)
+                for k, (i, _) in enumerate(crumbs[n:])]
+        out += [ObjectPlacement(i, c, xy, float(rng.uniform(-np.pi, np.pi)))
+                for (i, c), xy in zip(others, rest, strict=True)]
         order = {oid: k for k, (oid, _) in enumerate(objects)}
         return sorted(out, key=lambda p: order[p.id])
     raise ValueError(f"could not place {n} crumb(s) and {len(others)} other object(s) by the spread rule "
@@ -199,7 +201,8 @@ class TrialResult:
 
     Parameters
     ----------
-    index: trial number from 0. placements: id -> [x, y] m, plane coordinates, where it started.
+    index: trial number from 0. placements: id -> [x, y] m, plane coordinates, where it started (the
+    crumbs put aside are left out).
     crumbs_in_pan: id -> whether it ended in the pan. vase_touches: vase id -> {thing: physics steps}.
     vase_displacement_m: vase id -> how far it moved (m). time_s: from the goal to the controller's end.
     end_state, end_reason: the controller's final state (``holding``, ``stopped``, ...) and why.
@@ -207,7 +210,9 @@ class TrialResult:
     a vase's axis (m). crumb_final: id -> [x, y] m where it ended. error: why the trial did not
     finish (a timeout). resumes: the transient stops after which the goal was sent again.
     pair: which simulator + controller pair ran it (``--jobs``). crumb_paths: id -> its [x, y] m on
-    ``scene/obstacles`` while the controller swept, at most every ``PATH_STEP`` m.
+    ``scene/obstacles`` while the controller swept, at most every ``PATH_STEP`` m. passes: each sweep of the
+    trial (:mod:`.passes`): the crumb it started behind (None: from the task's start), its start [x, y] m,
+    its time s and end state.
     """
 
     index: int
@@ -225,6 +230,7 @@ class TrialResult:
     resumes: list[str] = field(default_factory=list)
     pair: int = 0
     crumb_paths: dict[str, list[list[float]]] = field(default_factory=dict)
+    passes: list[dict] = field(default_factory=list)
 
     @property
     def crumb_ok(self) -> bool:
@@ -325,6 +331,7 @@ def summarise(results: Sequence[TrialResult]) -> dict:
         "min_vase_distance_m": round(min(dist), 5) if dist else None,
         "protective_stops": sum(r.protective_stops for r in results),
         "goal_resent": sum(len(r.resumes) for r in results),
+        "passes": sum(len(r.passes) for r in results),
         "end_states": {s: sum(r.end_state == s for r in results) for s in sorted({r.end_state for r in results})},
         "errors": sum(bool(r.error) for r in results),
     }
