@@ -63,10 +63,15 @@ def test_the_shaft_of_a_3d_tool_can_claim_the_goal():
     assert all(not k.keepout for k in goal_claims(horizon([("cat", beside)], dim=3), goal, Q3))
 
 
-def test_touchable_and_attracting_classes_claim_no_goal():
+def test_touchable_and_attracting_classes_claim_no_goal(tmp_path):
     goal = np.array([0.13, 0.0])
-    # the sweep's crumb: left out of the collision check, and attracting (a negative weight)
-    h = horizon([("crumb", goal)], class_dirs=(CLASS_DIR,))
+    # the sweep's crumb: left out of the collision check, and attracting (a negative weight; its reward is
+    # learned, so a folder after the task's supplies one, as a model does)
+    learned = tmp_path / "learned"
+    learned.mkdir()
+    (learned / "crumb.yaml").write_text("name: crumb\nplugin: gaussian\nparameters:\n  weight: -24.0\n"
+                                        "  covariance: [[0.00078, 0.0], [0.0, 0.00078]]\n  frame: path\n")
+    h = horizon([("crumb", goal)], class_dirs=(CLASS_DIR, learned))
     assert h.weight[0] < 0 and not h.world.checked[0]
     assert goal_claims(h, goal, Q2) == []
 

@@ -394,7 +394,8 @@ def _in_pan(report: dict, oid: str) -> bool:
 
 
 def _lift(stack: _Stack, k: int, opts: SweepOptions, z: float) -> None:
-    """Lift the brush straight up from where it is to ``LIFT`` m above the table's height ``z`` (m, base frame)."""
+    """Lift the brush ``LIFT`` m straight up from where it is, unless it is that high above the plane's ``z`` already
+    (m, base frame)."""
     c = stack.client
     here = c.position()
     if here[2] < z + LIFT - 0.002 and not c.move_to(here + np.array([0.0, 0.0, LIFT]), ARRIVE_TOLERANCE,
