@@ -28,10 +28,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, passes: int = 1,
-              per_crumb: bool = True):
+              per_crumb: bool = True, log=None):
     """One trial of up to ``passes`` sweeps from the start (the next only while a crumb of the trial is out of the
     pan); returns (final sim/objects report, controller state, reason, time s, tool path (n, 2), tracks, passes
-    made). Between passes the arm is put back on the start at rest (the stack lifts it over the table)."""
+    made). Between passes the arm is put back on the start at rest (the stack lifts it over the table). log: called
+    with a line per pass (its crumb and start), or None."""
     from wary.controller.formats.plane import plane_origin_of, to_base, to_plane
     from wary.controller.service.control import Controller
     from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
@@ -73,8 +74,11 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
                 here = {o["id"]: o for o in world.rig.report(0.0)["objects"]}
                 left = {c: pos[ids[c]] for c in active if not here[c]["in_pan"]}
                 lim = model.settings.limits
-                _, s = pass_start(left, [pos[ids[v]] for v in vases], np.array(scene.goal), np.array(scene.start),
-                                  bounds=(lim.lower, lim.upper), avoid=avoid)
+                cid, s = pass_start(left, [pos[ids[v]] for v in vases], np.array(scene.goal), np.array(scene.start),
+                                    bounds=(lim.lower, lim.upper), avoid=avoid)
+                if log is not None:
+                    log(f"  pass {made}: {cid} from {np.round(s * 1000, 1).tolist()} mm; left "
+                        + str({k: np.round(v * 1000, 1).tolist() for k, v in left.items()}))
                 q_start = kin.inverse_kinematics(to_base(s, origin)[0]).q
             if made > 1 or per_crumb:
                 world.reset_joints(q_start)
@@ -166,7 +170,8 @@ def main(argv=None) -> int:
             continue
         n_crumbs = sum(p.cls == "crumb" and not p.parked for p in pl)
         report, state, reason, t, path, tracks, made = run_trial(
-            model, catalogue, scene, pl, passes=args.passes or n_crumbs + 1, per_crumb=not args.from_start)
+            model, catalogue, scene, pl, passes=args.passes or n_crumbs + 1, per_crumb=not args.from_start,
+            log=(lambda m: print(m, file=sys.stderr)) if args.verbose else None)
         res = score(k, pl, report, lambda p: to_plane(p, origin), time_s=t, end_state=state, end_reason=reason,
                     tool_path=path)
         results.append(res)

@@ -12,7 +12,12 @@
   that the gap between two of them is at least their size whatever their yaws); the vase stands
   off every crumb's straight line to the goal, at least ``line_clearance`` m from that segment (by
   default the vase's radius plus the brush's half width: pushed straight, a crumb's brush would
-  miss it) and ``min_gap`` m from every crumb. The scene's crumbs a trial does not use are put
+  miss it), ``min_gap`` m from every crumb, and clear of every crumb's run-up: at least
+  ``run_up_clearance`` m (:data:`.passes.VASE_CLEARANCE`, 40 mm) from the point ``run_up`` m
+  (:data:`.passes.BEHIND`, 30 mm) behind the crumb on its line from the goal, where the brush is set
+  down to push it. Without that last condition a crumb lying up to about 70 mm in front of the vase
+  could only be pushed from a start turned 70 degrees or more off its line (anything nearer puts the
+  tool inside the vase's 32 mm protective-stop ring), that is sideways, and the crumb is lost. The scene's crumbs a trial does not use are put
   aside, off the work area (:data:`PARKING`, 15 cm and more from the stroke, beyond any term's
   reach), and are not scored.
 * ``demonstrated`` (:func:`sample_placements`, the first sessions' trials): every loose object near
@@ -35,6 +40,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from wary.controller.tasks.sweep.passes import BEHIND, VASE_CLEARANCE
 from wary.controller.tasks.sweep.scene import CRUMB, VASE
 
 #: Where unused crumbs are put aside, plane coordinates (m): behind the start and off to the sides,
@@ -114,7 +120,8 @@ def segment_distance_2d(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
                   region: tuple[np.ndarray, np.ndarray], *, start: np.ndarray, goal: np.ndarray,
                   crumb_size: float = 0.010, line_clearance: float = 0.025, min_gap: float = 0.035,
-                  start_clearance: float = 0.025, max_crumbs: int = 3, max_draws: int = 10000) -> list[ObjectPlacement]:
+                  start_clearance: float = 0.025, run_up: float = BEHIND, run_up_clearance: float = VASE_CLEARANCE,
+                  max_crumbs: int = 3, max_draws: int = 10000) -> list[ObjectPlacement]:
     """Draw one trial's placements by the ``spread`` rule (see the module docstring).
 
     Parameters
@@ -124,6 +131,8 @@ def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
     start, goal: the tool's start and goal (2,), m. crumb_size: a crumb's side, m (the crumbs' gap is
         ``crumb_size * (1 + sqrt 2)`` between centres). line_clearance: the vase's least distance to a crumb's
         segment to the goal, m. min_gap: the vase's least distance to a crumb, m. start_clearance: m.
+        run_up, run_up_clearance: the vase stays ``run_up_clearance`` m from the point ``run_up`` m behind each
+        crumb on its line from the goal, m.
     max_crumbs: the most crumbs a trial uses (fewer if the scene has fewer). max_draws: draws of the crumbs,
         each with up to ``VASE_TRIES`` draws of the other objects, before giving up (ValueError).
     """
@@ -139,9 +148,14 @@ def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
 
     lo, hi = (np.asarray(v, float) for v in region)
 
+    def run_up_point(q: np.ndarray) -> np.ndarray:
+        away = q - goal
+        return q + run_up * away / max(float(np.linalg.norm(away)), 1e-12)
+
     def clear(p: np.ndarray, used: list[np.ndarray]) -> bool:
         return (np.linalg.norm(p - start) >= start_clearance and all(np.linalg.norm(p - q) >= min_gap for q in used)
-                and all(segment_distance_2d(p, q, goal) >= line_clearance for q in used))
+                and all(segment_distance_2d(p, q, goal) >= line_clearance for q in used)
+                and all(np.linalg.norm(p - run_up_point(q)) >= run_up_clearance for q in used))
 
     for _ in range(max_draws):
         used = [rng.uniform(lo, hi) for _ in range(n)]
