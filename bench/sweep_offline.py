@@ -29,10 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, passes: int = 1,
               per_crumb: bool = True, log=None):
-    """One trial of up to ``passes`` sweeps from the start (the next only while a crumb of the trial is out of the
-    pan); returns (final sim/objects report, controller state, reason, time s, tool path (n, 2), tracks, passes
-    made). Between passes the arm is put back on the start at rest (the stack lifts it over the table). log: called
-    with a line per pass (its crumb and start), or None."""
+    """One trial of up to ``passes`` sweeps (one more per via point, ``next_pass``; the next only while a crumb of
+    the trial is out of the pan); returns (final sim/objects report, controller state, reason, time s, tool path
+    (n, 2), tracks, passes made). Between passes the arm is put back on the start at rest (the stack lifts it over
+    the table). log: called with a line per pass (its crumb, start and goal), or None."""
     from wary.controller.formats.plane import plane_origin_of, to_base, to_plane
     from wary.controller.service.control import Controller
     from wary.controller.service.inputs import ArmSample, DetectionsSample, GoalSample, Inputs, PoseSample
@@ -51,7 +51,7 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
     ids = {f"{o.class_name}_{i}": i for i, o in enumerate(layout.obstacles)}
     world.rig.place(1, [Placement(ids[p.id], to_base(p.xy, origin)[0][:2], p.yaw) for p in placements])
     world.step(300)
-    from wary.controller.tasks.sweep.passes import pass_start, tip_keepouts
+    from wary.controller.tasks.sweep.passes import next_pass, tip_keepouts
     from wary.controller.tasks.sweep.scene import brush_extent, sweep_setup
 
     setup = sweep_setup(scene)
@@ -67,17 +67,22 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
     t_total = 0.0
     made = 0
     try:
-        for _ in range(passes):
+        budget = passes
+        while made < budget:
             made += 1
             if per_crumb:
                 pos = to_plane(world.obstacle_positions(), origin)
                 here = {o["id"]: o for o in world.rig.report(0.0)["objects"]}
                 left = {c: pos[ids[c]] for c in active if not here[c]["in_pan"]}
                 lim = model.settings.limits
-                cid, s = pass_start(left, [pos[ids[v]] for v in vases], np.array(scene.goal), np.array(scene.start),
-                                    bounds=(lim.lower, lim.upper), avoid=avoid)
+                cid, s, to = next_pass(left, [pos[ids[v]] for v in vases], np.array(scene.goal),
+                                       np.array(scene.start), bounds=(lim.lower, lim.upper), avoid=avoid)
+                goal = GoalSample(to_base(to, origin)[0], 0.0, made)
+                if cid is not None and not np.allclose(to, scene.goal):
+                    budget = min(budget + 1, passes + len(active))  # a via point: its pass to the pan follows
                 if log is not None:
-                    log(f"  pass {made}: {cid} from {np.round(s * 1000, 1).tolist()} mm; left "
+                    log(f"  pass {made}: {cid} from {np.round(s * 1000, 1).tolist()} mm to "
+                        f"{np.round(to * 1000, 1).tolist()} mm; left "
                         + str({k: np.round(v * 1000, 1).tolist() for k, v in left.items()}))
                 q_start = kin.inverse_kinematics(to_base(s, origin)[0]).q
             if made > 1 or per_crumb:

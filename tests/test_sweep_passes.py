@@ -1,4 +1,5 @@
-"""Where each sweep of a trial starts (controller/tasks/sweep/passes.py): behind the crumb nearest the goal."""
+"""Where each sweep of a trial starts and goes (controller/tasks/sweep/passes.py): behind the crumb nearest the goal,
+to the pan or to a via point beside a vase on the crumb's line."""
 
 from __future__ import annotations
 
@@ -10,8 +11,12 @@ from wary.controller.tasks.sweep.passes import (
     BEHIND,
     CRUMB_CLEARANCE,
     STEP,
+    STROKE_CLEARANCE,
+    SWEEP_CLEARANCE,
     VASE_CLEARANCE,
+    next_pass,
     pass_start,
+    via_point,
 )
 
 GOAL = np.array([0.142, 0.0])
@@ -31,11 +36,35 @@ def test_the_crumb_nearest_the_goal_goes_first_from_behind_it_on_its_line():
 
 def test_a_start_too_near_another_crumb_moves_back_along_the_line():
     near = np.array([0.09, 0.0])
-    crumbs = {"near": near, "behind": np.array([0.09 - BEHIND - 0.005, 0.0])}  # 5 mm from the first start
+    crumbs = {"near": near, "beside": np.array([0.09 - BEHIND, 0.023])}  # 23 mm beside the first start
     cid, s = pass_start(crumbs, [], GOAL, P_I)
     assert cid == "near"
-    assert _on_line_behind(s, near, BEHIND + 3 * STEP)  # 30, 40 and 50 mm are within 25 mm of it, 60 mm is not
-    assert np.linalg.norm(s - crumbs["behind"]) >= CRUMB_CLEARANCE
+    assert _on_line_behind(s, near, BEHIND + STEP)  # 30 mm is within 25 mm of it, 40 mm is not
+    assert np.linalg.norm(s - crumbs["beside"]) >= CRUMB_CLEARANCE
+    # a crumb right behind on the line: its own line's starts are clear from 60 mm, but the run-up would
+    # push it into the first; without a clean way that start is still taken
+    crumbs = {"near": near, "behind": np.array([0.09 - BEHIND - 0.005, 0.0])}
+    cid, s = pass_start(crumbs, [], GOAL, P_I, bounds=(np.array([0.0, -0.01]), np.array([0.2, 0.01])))
+    assert cid == "near" and _on_line_behind(s, near, BEHIND + 3 * STEP)
+
+
+def _way_clearance(s, crumb, to, points):
+    return min(min(_seg(p, s, crumb), _seg(p, crumb, to)) for p in points)
+
+
+def test_a_clean_way_past_the_other_crumbs_and_the_vase_comes_first():
+    # a three-crumb trial (seed 0, trial 0) whose first stroke, from 50 mm behind the crumb nearest the pan on
+    # its line, ran 10 mm past another crumb and knocked it off towards the vase
+    crumbs = {"c0": np.array([0.073, 0.017]), "c2": np.array([0.046, 0.005]), "c3": np.array([0.099, 0.017])}
+    vase = np.array([0.092, -0.022])
+    cid, s = pass_start(crumbs, [vase], GOAL, P_I)
+    others = [p for k, p in crumbs.items() if k != cid]
+    assert _way_clearance(s, crumbs[cid], GOAL, others) >= SWEEP_CLEARANCE - 1e-12
+    assert _way_clearance(s, crumbs[cid], GOAL, [vase]) >= STROKE_CLEARANCE - 1e-12
+    away = (crumbs["c3"] - GOAL) / np.linalg.norm(crumbs["c3"] - GOAL)
+    before = crumbs["c3"] + 0.05 * away  # the choice before clean ways: not clean, and not taken now
+    assert _seg(crumbs["c0"], before, crumbs["c3"]) < SWEEP_CLEARANCE
+    assert np.linalg.norm(s - before) > 1e-6
 
 
 def test_a_vase_behind_the_crumb_turns_the_line_and_a_stroke_clear_of_it_comes_first():
@@ -97,8 +126,55 @@ def test_no_start_sets_the_brush_down_on_the_pans_walls():
     avoid = tip_keepouts(walls, (lo_b, hi_b))
     behind_the_pan = np.array([0.16, 0.01])  # past the goal (say, on the floor, not yet reported in): its line
     # back from the goal runs over the back wall
-    cid, s = pass_start({"c": behind_the_pan}, [], GOAL, P_I, avoid=avoid)
+    _, s = pass_start({"c": behind_the_pan}, [], GOAL, P_I, avoid=avoid)
     for a, b in avoid:
         assert not (np.all(s >= a) and np.all(s <= b)), (s, a, b)
     _, free = pass_start({"c": behind_the_pan}, [], GOAL, P_I)
     assert any(np.all(free >= a) and np.all(free <= b) for a, b in avoid)  # without them it would go there
+
+
+def _seg(p, a, b):
+    d = b - a
+    u = float(np.clip((p - a) @ d / (d @ d), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + u * d)))
+
+
+def test_a_vase_on_the_crumbs_line_sends_the_pass_to_a_via_point_beside_it():
+    # the first sessions' trial 32: the vase stands between the crumb and the pan, 0.4 mm off the line
+    crumb, vase = np.array([0.055, 0.017]), np.array([0.089, 0.010])
+    assert _seg(vase, crumb, GOAL) < 0.001
+    w = via_point(crumb, [vase], GOAL)
+    assert w is not None
+    assert _seg(vase, crumb, w) >= STROKE_CLEARANCE - 1e-12 and _seg(vase, w, GOAL) >= STROKE_CLEARANCE - 1e-12
+    assert 0.045 - 1e-12 <= np.linalg.norm(w - vase) <= 0.065 + 1e-12
+    cid, s, to = next_pass({"c": crumb}, [vase], GOAL, P_I)
+    assert cid == "c" and to == pytest.approx(w)
+    u = (crumb - w) / np.linalg.norm(crumb - w)  # the start is behind the crumb on its line to the via point
+    assert s == pytest.approx(crumb + BEHIND * u, abs=1e-12)
+    # from the via point (the crumb pushed there), the next pass goes to the pan
+    cid, _, to = next_pass({"c": w}, [vase], GOAL, P_I)
+    assert cid == "c" and to == pytest.approx(GOAL)
+
+
+def test_a_clear_line_goes_to_the_pan_and_a_boxed_in_via_point_is_none():
+    crumb = np.array([0.06, 0.0])
+    assert via_point(crumb, [np.array([0.09, 0.04])], GOAL) is None  # 40 mm off the line
+    assert next_pass({"c": crumb}, [np.array([0.09, 0.04])], GOAL, P_I)[2] == pytest.approx(GOAL)
+    on_line = np.array([0.10, 0.0])
+    tight = (np.array([-0.05, -0.03]), np.array([0.19, 0.03]))  # no room beside the vase inside this box
+    assert via_point(crumb, [on_line], GOAL, bounds=tight) is None
+    assert via_point(crumb, [on_line], GOAL) is not None
+
+
+@settings(max_examples=200, deadline=None)
+@given(xy, xy)
+def test_every_via_point_clears_every_vase_on_both_legs_and_stays_in_bounds(crumb, vase):
+    box = (np.array([-0.05, -0.07]), np.array([0.19, 0.08]))
+    w = via_point(crumb, [vase], GOAL, bounds=box)
+    if _seg(vase, crumb, GOAL) >= STROKE_CLEARANCE:
+        assert w is None
+        return
+    if w is None:
+        return
+    assert _seg(vase, crumb, w) >= STROKE_CLEARANCE - 1e-12 and _seg(vase, w, GOAL) >= STROKE_CLEARANCE - 1e-12
+    assert np.all(w >= box[0] + 0.005 - 1e-12) and np.all(w <= box[1] - 0.005 + 1e-12)

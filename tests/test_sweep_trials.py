@@ -123,6 +123,9 @@ def test_the_spread_rule_places_one_to_three_crumbs_over_the_demonstrated_region
         for c in used:
             assert segment_distance_2d(vase.xy, c.xy, GOAL) >= 0.025 - 1e-12
             assert np.linalg.norm(vase.xy - c.xy) >= 0.035 - 1e-12
+            # and off the run-up: where the brush is set down, 30 mm behind the crumb on its line from the goal
+            away = (c.xy - GOAL) / np.linalg.norm(c.xy - GOAL)
+            assert np.linalg.norm(vase.xy - (c.xy + 0.030 * away)) >= 0.040 - 1e-12
             crumb_beyond_a_vase += c.xy[0] > vase.xy[0]
     assert min(counts.values()) > 60, counts  # 1, 2 and 3 crumbs each about a third of the trials
     assert crumb_beyond_a_vase > 50  # harder than the demonstrations: crumbs past the vase, too

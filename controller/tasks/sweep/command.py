@@ -50,7 +50,10 @@ def add_parser(sub) -> None:
     p.add_argument("--gui", action="store_true", help="show the simulator's PyBullet window (needs a display)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object on stdout")
     p.add_argument("--plot", metavar="OUT.png", help="write a top view of one trial (brush, crumb, vase, pan)")
-    p.add_argument("--plot-trial", type=int, default=0, metavar="K", help="which trial --plot draws (default 0)")
+    p.add_argument("--plot-trial", type=int, default=None, metavar="K",
+                   help="which trial --plot draws (default 0, or the first of --only)")
+    p.add_argument("--only", type=int, nargs="+", metavar="K",
+                   help="run only these of the --trials drawn (e.g. to replay trial 32: --trials 33 --only 32)")
     p.add_argument("--placement", choices=PLACEMENT_RULES, default=PLACEMENT_RULES[0],
                    help="spread: 1-3 crumbs and the vase anywhere over the demonstrated region, the vase off the "
                         "crumbs' lines to the pan (default); demonstrated: one crumb and the vase near "
@@ -87,15 +90,20 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"expected a positive time, got {args.stale_after}", field="--stale-after")
     if args.skill is not None and args.model is not None:
         raise InputError("--skill chooses what to learn; a --model already has its skill", field="--skill")
-    if not 0 <= args.plot_trial < args.trials:
-        raise InputError(f"expected a trial number below --trials {args.trials}, got {args.plot_trial}",
-                         field="--plot-trial")
+    for k in args.only or ():
+        if not 0 <= k < args.trials:
+            raise InputError(f"expected trial numbers below --trials {args.trials}, got {k}", field="--only")
+    plot_trial = args.plot_trial if args.plot_trial is not None else (min(args.only) if args.only else 0)
+    if not 0 <= plot_trial < args.trials or (args.only and plot_trial not in args.only):
+        raise InputError(f"expected a trial number below --trials {args.trials}"
+                         + (" and in --only" if args.only else "") + f", got {plot_trial}", field="--plot-trial")
     opts = SweepOptions(trials=args.trials, seed=args.seed, gui=args.gui, placement=args.placement,
                         jitter=args.jitter, jobs=args.jobs,
                         cache_root=None if args.cache_dir is None else Path(args.cache_dir),
                         model=None if args.model is None else Path(args.model),
-                        plot=None if args.plot is None else Path(args.plot), plot_trial=args.plot_trial,
-                        skill=args.skill or DEFAULT_SKILL, stale_after=args.stale_after)
+                        plot=None if args.plot is None else Path(args.plot), plot_trial=plot_trial,
+                        skill=args.skill or DEFAULT_SKILL, stale_after=args.stale_after,
+                        only=None if args.only is None else tuple(args.only))
     if args.demos:
         opts.demos = Path(args.demos)
     if args.scene:
@@ -105,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[crumbs]}"),
                   TextColumn("left"), TimeRemainingColumn(), console=console, transient=True,
                   disable=not console.is_terminal) as bar:
-        task = bar.add_task("sweep", total=args.trials, crumbs="")
+        task = bar.add_task("sweep", total=len(set(args.only)) if args.only else args.trials, crumbs="")
 
         def say(line: str) -> None:
             (console if args.json else out).print(line, markup=False, highlight=False, soft_wrap=True)

@@ -7,8 +7,9 @@ shape the stroke from there. Then the next crumb still out of the pan, until eve
 the trial's passes are spent. The crumb taken first is the one nearest the goal: its stroke is the
 shortest and leaves the crumbs behind it where they lie (a stroke that starts behind a far crumb
 runs into the near ones from whatever side). The placement rule keeps the vase off every crumb's
-line to the goal (:mod:`.trials`); a crumb the brush knocked aside may have a line that passes the
-vase: its start is then kept away from the vase, but not its stroke.
+line to the goal and off its run-up (the first start, ``BEHIND``; :mod:`.trials`); a crumb the brush
+knocked aside may have a line that passes the vase: its start is then kept away from the vase, but
+not its stroke.
 
 A start is ``behind`` m behind the crumb's centre (the brush's V face then meets the crumb after a
 short run-up), or farther in steps of ``step`` up to ``farthest`` when that one is too near another
@@ -17,9 +18,21 @@ workspace (``bounds``, less ``BOUNDS_MARGIN``: the controller refuses a tool out
 dust pan's walls (``avoid``: their footprint grown by the brush's, :func:`tip_keepouts`: the brush
 cannot be set down there). When no distance on the crumb's line is clear, the line is turned about
 the crumb by ``ANGLES`` (the brush then meets the crumb off its middle, and the crumb's learned
-attraction brings it round); every crumb's own line is tried before any turned one. Starts whose
+attraction brings it round). A *clean* way comes first: one whose run-up (start to crumb) and stroke
+(crumb to goal) pass every vase ``stroke_clearance`` off and every other crumb ``sweep_clearance``
+off (the brush's edge would knock that crumb sideways, often next to the vase, where no later pass
+gets it: in a first run of 100 trials through the stack, 15 of 93 crumbs in three-crumb trials were
+lost so, against 3 of 76 in two-crumb trials); the crumbs' own lines are searched before the turned
+ones. Without a clean way, every crumb's own line is tried before any turned one, and starts whose
 straight stroke to the goal keeps ``stroke_clearance`` from every vase come first. A crumb with no
 clear start is left for later; with none at all the pass starts at the task's start (P_I).
+
+A pass's goal is the pan, unless a vase stands on the crumb's straight line to it (the placement
+rule keeps it off at the start of a trial, but a crumb knocked aside, or a placement of the
+``demonstrated`` rule, may have one there): the pass then pushes the crumb to a via point beside the
+vase (:func:`via_point`) and a later pass takes it from there to the pan, on a line clear of the
+vase, so that the brush enters the pan's mouth square instead of coming round the vase onto a
+side wall (:func:`next_pass`).
 
 Pure numpy; positions are plane coordinates (m).
 """
@@ -36,8 +49,10 @@ FARTHEST = 0.060  # m: the farthest start tried
 CRUMB_CLEARANCE = 0.025  # m: a start's least distance to any other crumb's centre
 VASE_CLEARANCE = 0.040  # m: a start's least distance to a vase's axis (the protective stop's ring is 32 mm)
 STROKE_CLEARANCE = 0.025  # m: a preferred start's straight stroke to the goal passes every vase this far off
+SWEEP_CLEARANCE = 0.022  # m: a clean way passes other crumbs this far off (brush's half width + crumb's half diagonal)
 BOUNDS_MARGIN = 0.005  # m: a start stays this far inside the workspace box
 ANGLES = np.radians([0.0, 20.0, -20.0, 40.0, -40.0])  # turns of a crumb's line tried, in this order
+VIA_OFFSETS = (0.045, 0.055, 0.065)  # m: a via point's distances from the blocking vase's axis, tried (via_point)
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
@@ -54,51 +69,146 @@ def tip_keepouts(walls: Sequence[tuple[np.ndarray, np.ndarray]],
     return [(np.asarray(a, float) - hi_b, np.asarray(b, float) - lo_b) for a, b in walls]
 
 
+def _box(bounds: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    if bounds is None:
+        return np.full(2, -np.inf), np.full(2, np.inf)
+    return np.asarray(bounds[0], float)[:2] + BOUNDS_MARGIN, np.asarray(bounds[1], float)[:2] - BOUNDS_MARGIN
+
+
+def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, *,
+              stroke_clearance: float = STROKE_CLEARANCE, offsets: Sequence[float] = VIA_OFFSETS,
+              bounds: tuple[np.ndarray, np.ndarray] | None = None,
+              avoid: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> np.ndarray | None:
+    """Where to push a crumb first (2,) m when a vase stands on its straight line to the goal; None if none does.
+
+    A vase within ``stroke_clearance`` of the segment from the crumb to the goal would make the brush
+    carry the crumb round it, off the pan's centre line, onto a side wall of the pan (the first
+    sessions' trial 32). The via point is beside that vase, ``offsets`` m from its axis across the
+    line, on either side; kept are points inside ``bounds`` and outside ``avoid`` from which both legs
+    (crumb to via point, via point to goal) pass every vase ``stroke_clearance`` off; the shortest
+    way of those is taken. None as well when no via point is clear (the pass then goes for the goal).
+
+    Parameters
+    ----------
+    crumb: (2,) m. vases: (2,) m each. goal: (2,) m. stroke_clearance: m. offsets: m.
+    bounds, avoid: as :func:`pass_start`.
+    """
+    c, goal = np.asarray(crumb, float), np.asarray(goal, float)
+    vases = [np.asarray(v, float) for v in vases]
+    line = goal - c
+    if float(np.linalg.norm(line)) < 1e-9:
+        return None
+    blocking = [v for v in vases if _segment_distance(v, c, goal) < stroke_clearance]
+    if not blocking:
+        return None
+    across = np.array([-line[1], line[0]]) / float(np.linalg.norm(line))
+    lo, hi = _box(bounds)
+    best, best_len = None, np.inf
+    for v in blocking:
+        for side in (1.0, -1.0):
+            for r in offsets:
+                w = v + side * r * across
+                if np.any(w < lo) or np.any(w > hi) or any(np.all(w >= a) and np.all(w <= b) for a, b in avoid):
+                    continue
+                if all(_segment_distance(u, c, w) >= stroke_clearance and _segment_distance(u, w, goal)
+                       >= stroke_clearance for u in vases):
+                    length = float(np.linalg.norm(w - c) + np.linalg.norm(goal - w))
+                    if length < best_len:
+                        best, best_len = w, length
+    return best
+
+
 def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], goal: np.ndarray,
                fallback: np.ndarray, *, behind: float = BEHIND, step: float = STEP, farthest: float = FARTHEST,
                crumb_clearance: float = CRUMB_CLEARANCE, vase_clearance: float = VASE_CLEARANCE,
-               stroke_clearance: float = STROKE_CLEARANCE,
+               stroke_clearance: float = STROKE_CLEARANCE, sweep_clearance: float = SWEEP_CLEARANCE,
                bounds: tuple[np.ndarray, np.ndarray] | None = None,
-               avoid: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> tuple[str | None, np.ndarray]:
+               avoid: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+               goals: Mapping[str, np.ndarray] | None = None) -> tuple[str | None, np.ndarray]:
     """The next sweep's crumb and start (2,) m; ``(None, fallback)`` when no crumb has a clear start.
 
     Parameters
     ----------
     crumbs: id -> (2,) m of each crumb still out of the pan. vases: (2,) m each. goal: the tool's goal (2,) m.
     fallback: where a pass starts without a clear crumb (the task's start), (2,) m.
-    behind, step, farthest, crumb_clearance, vase_clearance, stroke_clearance: m (module docstring).
+    behind, step, farthest, crumb_clearance, vase_clearance, stroke_clearance, sweep_clearance: m (module
+        docstring).
     bounds: the model's workspace box (lower (2,), upper (2,)) m; None: no bound.
     avoid: boxes (lower (2,), upper (2,)) m where no start may lie (the pan, grown by the brush).
+    goals: id -> the goal (2,) m of that crumb's pass when it is not ``goal`` (a :func:`via_point`); the
+        crumb's line and stroke run to it. The crumbs are still taken nearest ``goal`` first.
     """
     goal = np.asarray(goal, float)
-    if bounds is None:
-        lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
-    else:
-        lo, hi = np.asarray(bounds[0], float)[:2] + BOUNDS_MARGIN, np.asarray(bounds[1], float)[:2] - BOUNDS_MARGIN
+    lo, hi = _box(bounds)
     vases = [np.asarray(v, float) for v in vases]
     order = sorted(crumbs, key=lambda k: (float(np.linalg.norm(np.asarray(crumbs[k], float) - goal)), k))
-    # every crumb's own line first (nearest crumb first), then the turned lines
-    for angles in (ANGLES[:1], ANGLES[1:]):
+
+    def target(cid: str) -> np.ndarray:
+        return np.asarray(goals[cid], float) if goals is not None and cid in goals else goal
+
+    def starts(cid: str, angles: np.ndarray) -> list[np.ndarray]:
+        c, to = np.asarray(crumbs[cid], float), target(cid)
+        others = [np.asarray(o, float) for k, o in crumbs.items() if k != cid]
+        away = c - to
+        norm = float(np.linalg.norm(away))
+        if norm < 1e-9:
+            return []
+        clear = []
+        for a in angles:
+            u = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ (away / norm)
+            for d in np.arange(behind, farthest + 1e-9, step):
+                s = c + d * u
+                if np.all(s >= lo) and np.all(s <= hi) \
+                        and not any(np.all(s >= a) and np.all(s <= b) for a, b in avoid) \
+                        and all(np.linalg.norm(s - o) >= crumb_clearance for o in others) \
+                        and all(np.linalg.norm(s - v) >= vase_clearance for v in vases):
+                    clear.append(s)
+        return clear
+
+    def clean(cid: str, s: np.ndarray) -> bool:
+        # the brush's way, run-up and stroke, passes every vase and every other crumb (its edge would knock
+        # that crumb sideways, off anything a later pass can do)
+        c, to = np.asarray(crumbs[cid], float), target(cid)
+        legs = ((s, c), (c, to))
+        return (all(_segment_distance(v, a, b) >= stroke_clearance for v in vases for a, b in legs)
+                and all(_segment_distance(np.asarray(o, float), a, b) >= sweep_clearance
+                        for k, o in crumbs.items() if k != cid for a, b in legs))
+
+    lines = (ANGLES[:1], ANGLES[1:])
+    found = {(cid, i): starts(cid, angles) for i, angles in enumerate(lines) for cid in order}
+    # a clean way first: on a crumb's own line (nearest crumb first), then on a turned one
+    for i in range(len(lines)):
         for cid in order:
-            c = np.asarray(crumbs[cid], float)
-            others = [np.asarray(o, float) for k, o in crumbs.items() if k != cid]
-            away = c - goal
-            norm = float(np.linalg.norm(away))
-            if norm < 1e-9:
-                continue
-            clear = []
-            for a in angles:
-                u = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ (away / norm)
-                for d in np.arange(behind, farthest + 1e-9, step):
-                    s = c + d * u
-                    if np.all(s >= lo) and np.all(s <= hi) \
-                            and not any(np.all(s >= a) and np.all(s <= b) for a, b in avoid) \
-                            and all(np.linalg.norm(s - o) >= crumb_clearance for o in others) \
-                            and all(np.linalg.norm(s - v) >= vase_clearance for v in vases):
-                        clear.append(s)
+            for s in found[(cid, i)]:
+                if clean(cid, s):
+                    return cid, s
+    # else every crumb's own line first, then the turned lines; a stroke clear of the vases first
+    for i in range(len(lines)):
+        for cid in order:
+            clear = found[(cid, i)]
             for s in clear:
-                if all(_segment_distance(v, s, goal) >= stroke_clearance for v in vases):
+                if all(_segment_distance(v, s, target(cid)) >= stroke_clearance for v in vases):
                     return cid, s
             if clear:
                 return cid, clear[0]
     return None, np.asarray(fallback, float)
+
+
+def next_pass(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], goal: np.ndarray,
+              fallback: np.ndarray, *, bounds: tuple[np.ndarray, np.ndarray] | None = None,
+              avoid: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> tuple[str | None, np.ndarray, np.ndarray]:
+    """The next sweep: its crumb (None: none clear), start (2,) m and goal (2,) m.
+
+    The goal is ``goal`` (the pan) unless a vase stands on the crumb's straight line to it: then the
+    crumb's :func:`via_point`, and a later pass takes it on from there to the pan. Parameters as
+    :func:`pass_start`, with its defaults.
+    """
+    goal = np.asarray(goal, float)
+    vases = [np.asarray(v, float) for v in vases]
+    goals = {}
+    for cid, c in crumbs.items():
+        w = via_point(c, vases, goal, bounds=bounds, avoid=avoid)
+        if w is not None:
+            goals[cid] = w
+    cid, start = pass_start(crumbs, vases, goal, fallback, bounds=bounds, avoid=avoid, goals=goals)
+    return cid, start, (goals.get(cid, goal) if cid is not None else goal)

@@ -3,7 +3,7 @@
 1. **Learn** the model from the sweep demonstrations (``examples/sweep/demos``; cached, :mod:`.model`):
    the nominal sweep, ``vase`` (repels) and ``crumb`` (attracts: inferred from the demonstrations,
    see :func:`wary.controller.learning.pipeline.response_signs`; a ``push`` term with the task's crumb
-   class's standoff and catch, :mod:`.classes`).
+   class's standoff and catch, :mod:`.classes`, its weight and covariance learned).
 2. **Start** ``wary sim`` with the sweep scene (brush, pan, loose crumb and vase) and ``wary run``
    with the model as processes, Zenoh peers on loopback, the same way ``wary demo`` does: one pair,
    or ``jobs`` pairs on their own ports that share the trials (:mod:`.pool`; the placements are drawn
@@ -12,10 +12,11 @@
    simulator to put the objects at the trial's places (``<arm>/sim/place_objects``, :mod:`.trials`;
    by default 1-3 crumbs and the vase over the demonstrated region), then sweep once per crumb
    (:mod:`.passes`): lower the brush onto the table behind the crumb nearest the pan still out of
-   it, send the dust pan goal on ``controller/goal`` and wait for the controller to finish
+   it, send the dust pan goal on ``controller/goal`` (or a via point beside a vase that stands on the
+   crumb's line to the pan, :func:`.passes.next_pass`) and wait for the controller to finish
    (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift, and
    the next crumb, until every crumb is in the pan or ``EXTRA_PASSES`` passes beyond one per crumb
-   are spent. If the controller stops for a transient reason (the arm's state went stale, a
+   and one per via point are spent. If the controller stops for a transient reason (the arm's state went stale, a
    tracking error: this 2-core machine is shared), the goal is sent again from where the arm is, at
    most ``MAX_RESUMES`` times in a trial, and the trial reports it. Only the controller moves the arm
    while it sweeps. The trial is scored from the simulator's ``<arm>/sim/objects`` report: each
@@ -37,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from wary.controller.base.errors import WaryError
 from wary.controller.tasks.sweep.model import DEFAULT_SKILL
-from wary.controller.tasks.sweep.passes import pass_start, tip_keepouts
+from wary.controller.tasks.sweep.passes import next_pass, tip_keepouts
 from wary.controller.tasks.sweep.pool import run_pooled
 from wary.controller.tasks.sweep.scene import CRUMB, brush_extent
 from wary.controller.tasks.sweep.trials import (
@@ -79,7 +80,8 @@ class SweepOptions:
     ``stale_after``: the controllers' ``--stale-after`` (s; None: theirs, or ``GUI_STALE_AFTER`` with ``gui``).
     ``skill``: the nominal skill learned (``dmp``, ``dsgmr``; not used with ``model``).
     ``plot``: a PNG of trial ``plot_trial`` (None: no figure). ``jobs``: simulator + controller pairs
-    running trials at once (:mod:`.pool`; each pair on its own loopback ports).
+    running trials at once (:mod:`.pool`; each pair on its own loopback ports). ``only``: run just these
+    trials of the ``trials`` drawn (ascending; None: all), to replay a placement.
     """
 
     demos: Path = field(default_factory=lambda: examples_root() / "demos")
@@ -98,6 +100,7 @@ class SweepOptions:
     jobs: int = 1
     skill: str = DEFAULT_SKILL
     stale_after: float | None = None
+    only: tuple[int, ...] | None = None
 
 
 def _fail(msg: str, *procs) -> SweepError:
@@ -174,7 +177,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
         raise InputError(str(exc), file=opts.scene, field="obstacles") from None
     start3, goal3 = to_base(start, origin)[0], to_base(goal, origin)[0]
     po = [str(v) for v in origin]
-    jobs = max(1, min(opts.jobs, opts.trials))
+    runs = list(range(opts.trials)) if opts.only is None else sorted(set(opts.only))
+    jobs = max(1, min(opts.jobs, len(runs)))
     figure_data: dict = {}
     logs: dict[int, str] = {}
     t_trials = [0.0]
@@ -204,7 +208,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
                 if not t_trials[0]:
                     t_trials[0] = time.monotonic()
 
-            def one(k: int) -> TrialResult:
+            def one(i: int) -> TrialResult:
+                k = runs[i]
                 res, data = _trial(stack, k, draws[k], origin, start3, goal3, opts, to_base, to_plane)
                 res.pair = j
                 if k == opts.plot_trial:
@@ -219,26 +224,28 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             sim.cleanup()
 
     lock = threading.Lock()
-    say(f"starting {jobs} simulator and controller pair(s); {opts.trials} trial(s), seed {opts.seed}")
+    say(f"starting {jobs} simulator and controller pair(s); {len(runs)} trial(s)"
+        + ("" if opts.only is None else f" of {opts.trials} ({', '.join(map(str, runs))})") + f", seed {opts.seed}")
 
     def done(k: int, j: int, res: TrialResult) -> None:
         finished.append(res)
         say(_trial_line(res))
         if on_trial is not None:
-            on_trial(finished, opts.trials, time.monotonic() - (t_trials[0] or time.monotonic()))
+            on_trial(finished, len(runs), time.monotonic() - (t_trials[0] or time.monotonic()))
 
     finished: list[TrialResult] = []
-    results = run_pooled(opts.trials, jobs, pair, done)
+    results = run_pooled(len(runs), jobs, pair, done)
     ctl_log = "\n".join(logs[j] for j in sorted(logs) if logs[j])
     summary = summarise(results)
     doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
            "scene": str(opts.scene), "seed": opts.seed, "placement": opts.placement, "jitter_m": opts.jitter,
-           "jobs": jobs,
+           "jobs": jobs, "only": runs if opts.only is not None else None,
            "skill": _skill_kind(model_dir)}
     if opts.plot is not None and "data" in figure_data:
         from wary.controller.tasks.sweep.figure import plot_trial
 
-        plot_trial(opts.plot, scene, figure_data["data"], results[opts.plot_trial], model_dir)
+        shown = next(r for r in results if r.index == opts.plot_trial)
+        plot_trial(opts.plot, scene, figure_data["data"], shown, model_dir)
         doc["figure"] = str(opts.plot)
         say(f"wrote {opts.plot}")
     if any(r.end_state == "fault" for r in results):
@@ -318,7 +325,10 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
     failed = ""
     t_sweeping = 0.0
     end, taken, report = None, True, None
-    for n in range(len(active) + EXTRA_PASSES):
+    budget = len(active) + EXTRA_PASSES
+    n = -1
+    while n + 1 < budget:
+        n += 1
         report = c.fresh_objects()
         if report is None:
             raise _fail(f"trial {k}: no sim/objects report", stack.sim)
@@ -326,9 +336,12 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         left = {cid: where[cid] for cid in active if not _in_pan(report, cid)}
         if n and not left:
             break
-        target, start = pass_start(left, [where[v] for v in vases], to_plane(goal3[None], origin)[0],
-                                   to_plane(start3[None], origin)[0], bounds=workspace, avoid=stack.avoid)
-        s3 = to_base(start, origin)[0]
+        target, start, to = next_pass(left, [where[v] for v in vases], to_plane(goal3[None], origin)[0],
+                                      to_plane(start3[None], origin)[0], bounds=workspace, avoid=stack.avoid)
+        s3, to3 = to_base(start, origin)[0], to_base(to, origin)[0]
+        if target is not None and not np.allclose(to3, goal3):
+            # a via point: the crumb's pass to the pan comes after it (one more pass, at most one per crumb)
+            budget = min(budget + 1, 2 * len(active) + EXTRA_PASSES)
         if n:
             _lift(stack, k, opts, start3[2])
         if not _transit(c, s3 + up, opts.timeout):
@@ -343,7 +356,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
                         stack.ctl)
         t_goal = time.monotonic()
         while True:
-            end, taken = _send_goal(stack, goal3, opts.timeout)
+            end, taken = _send_goal(stack, to3, opts.timeout)
             if taken is None:
                 raise _fail(f"trial {k}: the controller did not take the goal", stack.ctl)
             reason = "" if end is None else end.get("reason", "")
@@ -355,7 +368,8 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
             break
         t_pass = time.monotonic() - t_goal
         t_sweeping += t_pass
-        passes.append({"crumb": target, "start": [round(float(v), 5) for v in start], "time_s": round(t_pass, 3),
+        passes.append({"crumb": target, "start": [round(float(v), 5) for v in start],
+                       "goal": [round(float(v), 5) for v in to], "time_s": round(t_pass, 3),
                        "end_state": end["state"] if end is not None else "timeout"})
         _alive(stack)
         if end is None or end["state"] == "fault":

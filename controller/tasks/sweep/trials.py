@@ -17,9 +17,9 @@
   (:data:`.passes.BEHIND`, 30 mm) behind the crumb on its line from the goal, where the brush is set
   down to push it. Without that last condition a crumb lying up to about 70 mm in front of the vase
   could only be pushed from a start turned 70 degrees or more off its line (anything nearer puts the
-  tool inside the vase's 32 mm protective-stop ring), that is sideways, and the crumb is lost. The scene's crumbs a trial does not use are put
-  aside, off the work area (:data:`PARKING`, 15 cm and more from the stroke, beyond any term's
-  reach), and are not scored.
+  tool inside the vase's 32 mm protective-stop ring), that is sideways, and the crumb is lost. The
+  scene's crumbs a trial does not use are put aside, off the work area (:data:`PARKING`, 15 cm and
+  more from the stroke, beyond any term's reach), and are not scored.
 * ``demonstrated`` (:func:`sample_placements`, the first sessions' trials): every loose object near
   a place where an object of its class stood in a demonstration: one of those places at random,
   moved by up to ``jitter`` m in a random direction (uniform over the disc).
