@@ -77,6 +77,9 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
                 lim = model.settings.limits
                 cid, s, to = next_pass(left, [pos[ids[v]] for v in vases], np.array(scene.goal),
                                        np.array(scene.start), bounds=(lim.lower, lim.upper), avoid=avoid)
+                if cid is None:  # no way clear of the vase to any crumb left (as the runner)
+                    made -= 1
+                    break
                 goal = GoalSample(to_base(to, origin)[0], 0.0, made)
                 if cid is not None and not np.allclose(to, scene.goal):
                     budget = min(budget + 1, passes + len(active))  # a via point: its pass to the pan follows
@@ -124,6 +127,7 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
             by_id = {o["id"]: o for o in report["objects"]}
             if all(by_id[c]["in_pan"] for c in active):
                 break
+        report = world.rig.report(t_total)
     finally:
         world.close()
     tracks = {k: to_plane(np.array(v).reshape(-1, 3), origin) for k, v in tracks.items()}

@@ -98,6 +98,8 @@ def test_every_start_returned_is_clear_of_the_other_crumbs_and_the_vase(crumbs, 
     assert all(np.linalg.norm(s - p) >= CRUMB_CLEARANCE - 1e-12 for k, p in named.items() if k != cid)
     assert all(np.linalg.norm(s - v) >= VASE_CLEARANCE - 1e-12 for v in vases)
     assert BEHIND - 1e-12 <= np.linalg.norm(s - named[cid]) <= 0.060 + 1e-12
+    if vases:  # no way runs at a vase: run-up and stroke keep off it
+        assert _way_clearance(s, named[cid], GOAL, vases) >= STROKE_CLEARANCE - 1e-12
 
 
 def test_starts_stay_inside_the_models_workspace():

@@ -195,6 +195,11 @@ def test_wary_sweep_refuses_a_scene_without_a_sweep_section(capsys):
     assert str(scene) in err and "sweep" in err and "no sweep: section" in err
     assert main(["sweep", "--trials", "0"]) == 2
     assert "--trials" in capsys.readouterr().err
+    assert main(["sweep", "--trials", "3", "--only", "1", "3"]) == 2  # a trial not drawn
+    err = capsys.readouterr().err
+    assert "--only" in err and "got 3" in err
+    assert main(["sweep", "--trials", "3", "--only", "1", "--plot-trial", "0", "--plot", "x.png"]) == 2
+    assert "--plot-trial" in capsys.readouterr().err
 
 
 def test_the_simulator_node_places_objects_and_reports_them():

@@ -78,3 +78,22 @@ def test_two_pairs_share_the_trials(cache_dir):
     # the model is learned into (or, after the test above, read from) the cache folder, once for both pairs
     assert ("cached" in proc.stderr) != ("learning: nominal skill" in proc.stderr), proc.stderr[-3000:]
     assert len(list(cache_dir.rglob("skill.yaml"))) == 1
+
+
+def test_trial_32_goes_round_the_vase_by_a_via_point_into_the_pan(cache_dir):
+    """The first sessions' one deterministic failure, replayed (``--placement demonstrated``, seed 0, trial 32):
+    the vase stands on the crumb's line to the pan, and the brush that carried the crumb round it came down
+    on the pan's side wall. Now the first stroke pushes the crumb to a via point beside the vase, the next
+    takes it from there into the pan's mouth."""
+    proc, doc = _sweep(cache_dir, "--trials", "33", "--only", "32", "--placement", "demonstrated",
+                       "--stale-after", "0.25")
+    assert doc["only"] == [32] and [t["index"] for t in doc["trials"]] == [32]
+    t = doc["trials"][0]
+    crumb, vase = np.array(t["placements"]["crumb_0"]), np.array(t["placements"]["vase_1"])
+    assert np.linalg.norm(crumb - [0.055, 0.017]) < 0.002 and np.linalg.norm(vase - [0.089, 0.010]) < 0.002
+    goal = np.array([0.142, 0.0])
+    assert t["passes"][0]["crumb"] == "crumb_0" and np.linalg.norm(np.subtract(t["passes"][0]["goal"], goal)) > 0.02
+    assert t["crumbs_in_pan"] == {"crumb_0": True}, t
+    assert t["vase_contacts"] == 0 and not t["error"], t
+    assert np.subtract(t["passes"][-1]["goal"], goal) == pytest.approx([0.0, 0.0], abs=1e-6)
+    assert proc.returncode == 0

@@ -23,9 +23,10 @@ attraction brings it round). A *clean* way comes first: one whose run-up (start 
 off (the brush's edge would knock that crumb sideways, often next to the vase, where no later pass
 gets it: in a first run of 100 trials through the stack, 15 of 93 crumbs in three-crumb trials were
 lost so, against 3 of 76 in two-crumb trials); the crumbs' own lines are searched before the turned
-ones. Without a clean way, every crumb's own line is tried before any turned one, and starts whose
-straight stroke to the goal keeps ``stroke_clearance`` from every vase come first. A crumb with no
-clear start is left for later; with none at all the pass starts at the task's start (P_I).
+ones. Without a clean way, a way that only meets other crumbs, every crumb's own line before any
+turned one. A way that passes a vase within ``stroke_clearance`` is never taken: it pushes crumbs
+into the vase (in that first run, 3 trials of 100 touched the vase so). A crumb with no clear way
+is left for later; with none at all, ``(None, fallback)``: the trial makes no more passes.
 
 A pass's goal is the pan, unless a vase stands on the crumb's straight line to it (the placement
 rule keeps it off at the start of a trial, but a crumb knocked aside, or a placement of the
@@ -86,7 +87,9 @@ def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, 
     sessions' trial 32). The via point is beside that vase, ``offsets`` m from its axis across the
     line, on either side; kept are points inside ``bounds`` and outside ``avoid`` from which both legs
     (crumb to via point, via point to goal) pass every vase ``stroke_clearance`` off; the shortest
-    way of those is taken. None as well when no via point is clear (the pass then goes for the goal).
+    way of those is taken (the one nearest the task's stroke instead sent trial 32's crumb 40 mm past
+    its via point, out of reach, offline). None as well when no via point is clear (the pass then goes
+    for the goal).
 
     Parameters
     ----------
@@ -182,15 +185,14 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
             for s in found[(cid, i)]:
                 if clean(cid, s):
                     return cid, s
-    # else every crumb's own line first, then the turned lines; a stroke clear of the vases first
+    # else a way clear of the vases (it may meet other crumbs): every crumb's own line first, then the
+    # turned lines; no way at all that runs at a vase (it would push a crumb into it)
     for i in range(len(lines)):
         for cid in order:
-            clear = found[(cid, i)]
-            for s in clear:
-                if all(_segment_distance(v, s, target(cid)) >= stroke_clearance for v in vases):
+            c, to = np.asarray(crumbs[cid], float), target(cid)
+            for s in found[(cid, i)]:
+                if all(_segment_distance(v, a, b) >= stroke_clearance for v in vases for a, b in ((s, c), (c, to))):
                     return cid, s
-            if clear:
-                return cid, clear[0]
     return None, np.asarray(fallback, float)
 
 

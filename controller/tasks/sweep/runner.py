@@ -15,9 +15,10 @@
    it, send the dust pan goal on ``controller/goal`` (or a via point beside a vase that stands on the
    crumb's line to the pan, :func:`.passes.next_pass`) and wait for the controller to finish
    (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift, and
-   the next crumb, until every crumb is in the pan or ``EXTRA_PASSES`` passes beyond one per crumb
-   and one per via point are spent. If the controller stops for a transient reason (the arm's state went stale, a
-   tracking error: this 2-core machine is shared), the goal is sent again from where the arm is, at
+   the next crumb, until every crumb is in the pan, no crumb left has a way clear of the vase, or
+   ``EXTRA_PASSES`` passes beyond one per crumb and one per via point are spent. If the controller
+   stops for a transient reason (the arm's state went stale, a tracking error: this 2-core machine
+   is shared), the goal is sent again from where the arm is, at
    most ``MAX_RESUMES`` times in a trial, and the trial reports it. Only the controller moves the arm
    while it sweeps. The trial is scored from the simulator's ``<arm>/sim/objects`` report: each
    crumb in the pan, every touch of the vase, how far the vase moved, the time the controller swept.
@@ -325,6 +326,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
     failed = ""
     t_sweeping = 0.0
     end, taken, report = None, True, None
+    stuck = ""
     budget = len(active) + EXTRA_PASSES
     n = -1
     while n + 1 < budget:
@@ -338,6 +340,9 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
             break
         target, start, to = next_pass(left, [where[v] for v in vases], to_plane(goal3[None], origin)[0],
                                       to_plane(start3[None], origin)[0], bounds=workspace, avoid=stack.avoid)
+        if target is None:  # no way to any crumb left that keeps off the vase: no more passes
+            stuck = f"no way clear of the vase to {', '.join(sorted(left))}"
+            break
         s3, to3 = to_base(start, origin)[0], to_base(to, origin)[0]
         if target is not None and not np.allclose(to3, goal3):
             # a via point: the crumb's pass to the pan comes after it (one more pass, at most one per crumb)
@@ -383,17 +388,19 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
     # the strokes: the tool on the table (the lifts and the moves between passes are above it)
     on_table = path3[np.abs(path3[:, 2] - start3[2]) < LIFT / 4] if len(path3) else path3
     tool = to_plane(on_table, origin) if len(on_table) else np.zeros((0, 2))
-    if end is None:
+    if end is None and stuck and not passes:
+        state, reason = (c.status or {}).get("state", "?"), stuck
+    elif end is None:
         state = (c.status or {}).get("state", "?")
         reason = "timeout" if taken else f"goal rejected: {(c.status or {}).get('reason', '')}"
     else:
-        state, reason = end["state"], end.get("reason", "")
+        state, reason = end["state"], end.get("reason", "") or stuck
     res = score(k, placements, report, lambda p: to_plane(p, origin), time_s=t_sweeping, end_state=state,
                 end_reason=reason, protective_stops=(c.status or before)["counts"]["pauses"] - pauses,
                 tool_path=tool)
     res.resumes = resumes
     res.passes = passes
-    if end is None:
+    if end is None and not (stuck and not passes):
         res.error = reason
     if failed:
         res.error = failed
