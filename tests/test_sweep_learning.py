@@ -127,33 +127,6 @@ def test_controller_anchor_uses_the_class_standoff_and_catch(tmp_path):
     assert hit.collides and hit.collision_obstacle == 1
 
 
-def test_a_crumb_past_the_paths_end_pulls_no_more(tmp_path):
-    """A crumb already in the pan (past the goal along the path) draws the brush no further: its push term is
-    muted, the vase's is not, and a crumb back before the end gets its learned weight again."""
-    cat = sweep_catalogue(_learned_crumb(tmp_path))
-    goal_x = 0.142
-    obstacles = [SceneObstacle("crumb", np.array([0.175, 0.01])), SceneObstacle("crumb", np.array([0.10, 0.0])),
-                 SceneObstacle("vase", np.array([0.16, 0.02]))]
-    ho = HorizonObstacles(obstacles, cat, 2, 5)
-    nominal = np.column_stack([np.linspace(0, goal_x, 50), np.zeros(50)])
-    ho.orient(nominal)
-    obs = ho.build(np.zeros((6, 2)))
-    assert obs.weight[0] == 0.0 and obs.weight[1] == pytest.approx(-24.0) and obs.weight[2] > 0
-    ho.move(0, np.array([0.12, 0.01]))
-    ho.orient(nominal)
-    assert ho.build(np.zeros((6, 2))).weight[0] == pytest.approx(-24.0)
-
-
-def test_past_the_end_follows_the_paths_last_direction():
-    from wary.controller.problem.path_frame import past_the_end
-
-    bend = np.vstack([np.column_stack([np.linspace(0, 0.1, 30), np.zeros(30)]),
-                      np.column_stack([np.full(20, 0.1), np.linspace(0.001, 0.05, 20)])])  # ends going +y
-    pts = np.array([[0.2, 0.0], [0.1, 0.06], [0.12, 0.049], [0.05, 0.0]])
-    assert past_the_end(bend, pts).tolist() == [False, True, False, False]
-    assert past_the_end(np.zeros((5, 2)), pts).tolist() == [False] * 4  # no direction: nothing past it
-
-
 def test_collision_world_skips_unchecked_obstacles():
     shapes = [Shape("sphere", np.zeros(3), np.array([0.01, 0, 0])), Shape("sphere", np.array([0.1, 0, 0]),
                                                                             np.array([0.01, 0, 0]))]

@@ -41,7 +41,7 @@ from wary.controller.geometry.features import (
 from wary.controller.geometry.shapes import embed, rotation_of
 from wary.controller.geometry.surface_anchors import FEATURE_CODES, SURFACE, primitive_anchors
 from wary.controller.problem.obstacle_set import ObstacleSet
-from wary.controller.problem.path_frame import past_the_end, path_frames, to_world
+from wary.controller.problem.path_frame import path_frames, to_world
 from wary.controller.problem.reward import KIND_GAUSSIAN, KIND_KEEPOUT, KIND_QUADRATIC
 from wary.controller.problem.shaft import instrument_kinds
 
@@ -169,8 +169,7 @@ class HorizonObstacles:
                                for e, f in zip(self.entries, self.feature, strict=True)], float)
         n = len(self.entries)
         self.kind = np.array([t.kind for t in self.terms], np.int64)
-        self.learned_weight = np.array([t.weight for t in self.terms], float)
-        self.weight = self.learned_weight.copy()  # a push term past the path's end is muted (orient)
+        self.weight = np.array([t.weight for t in self.terms], float)
         self.local_precision = np.array([t.precision for t in self.terms], float).reshape(n, dim, dim)
         self.precision = self.local_precision.copy()
         for o, term in enumerate(self.terms):
@@ -232,18 +231,10 @@ class HorizonObstacles:
         """Turn path-frame terms into the arm's axes along a nominal path (K+1, d), m.
 
         Terms whose class gives its covariance in the path frame (``frame: path``) get the frame
-        of the nominal path where it passes the obstacle; world-frame terms are unchanged. A ``push``
-        term whose object lies past the path's end (ahead of the goal along the path's last direction:
-        a crumb already in the dust pan) gets weight 0 until an orient finds it before the end again:
-        nothing can push it on along this path, and its pull would only draw the tool past the goal,
-        into whatever holds the object there (the pan's back and side walls).
+        of the nominal path where it passes the obstacle; world-frame terms are unchanged.
         """
         pos = np.array([s.centre[: self.dim] for s in self.shapes]).reshape(self.count, self.dim)
         frames = path_frames(path, pos)
-        past = past_the_end(path, pos)
-        for o, f in enumerate(self.feature):
-            if f == "push":
-                self.weight[o] = 0.0 if past[o] else self.learned_weight[o]
         for o, term in enumerate(self.terms):
             if term.frame == "path":
                 self.frames[o] = frames[o]

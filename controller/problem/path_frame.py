@@ -69,26 +69,3 @@ def path_frames(path: np.ndarray, positions: np.ndarray) -> np.ndarray:
 def to_world(precision: np.ndarray, frame: np.ndarray) -> np.ndarray:
     """World-frame precision (d, d) from a path-frame one and the frame's axes (d, d)."""
     return frame @ precision @ frame.T
-
-
-def past_the_end(path: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    """Whether each position lies past the path's end (n,) bool: ahead of its last point along its last direction.
-
-    The last direction is that of the path's final ``TANGENT_WINDOW`` of arc (its last segment when shorter).
-
-    Parameters
-    ----------
-    path: (K+1, d) nominal positions, m. positions: (n, d) positions, m.
-    """
-    path = check_array("path", path, (None, None))
-    pos = check_array("positions", positions, (None, path.shape[1]))
-    seg = np.diff(path, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    if not np.any(length > 1e-12):
-        return np.zeros(pos.shape[0], bool)
-    back = np.cumsum(length[::-1])
-    k = int(np.searchsorted(back, TANGENT_WINDOW))  # segments from the end spanning the window
-    t = path[-1] - path[-2 - min(k, len(seg) - 1)]
-    if np.linalg.norm(t) < 1e-12:
-        return np.zeros(pos.shape[0], bool)
-    return (pos - path[-1]) @ t > 0.0

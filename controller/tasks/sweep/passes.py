@@ -23,8 +23,8 @@ attraction brings it round). A *clean* way comes first: one whose run-up (start 
 off (the brush's edge would knock that crumb sideways, often next to the vase, where no later pass
 gets it: in a first run of 100 trials through the stack, 15 of 93 crumbs in three-crumb trials were
 lost so, against 3 of 76 in two-crumb trials); the crumbs' own lines are searched before the turned
-ones. Without a clean way, the way that passes the other crumbs farthest off (the first in that
-order among equals). A way that passes a vase within ``stroke_clearance`` is never taken: it pushes crumbs
+ones. Without a clean way, a way that only meets other crumbs, every crumb's own line before any
+turned one. A way that passes a vase within ``stroke_clearance`` is never taken: it pushes crumbs
 into the vase (in that first run, 3 trials of 100 touched the vase so). A crumb with no clear way
 is left for later; with none at all, ``(None, fallback)``: the trial makes no more passes.
 
@@ -185,22 +185,14 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
             for s in found[(cid, i)]:
                 if clean(cid, s):
                     return cid, s
-    # else a way clear of the vases that meets other crumbs: the one that passes them farthest off (the
-    # first in the order above among equals); never a way that runs at a vase (it pushes crumbs into it)
-    best, best_off = None, -1.0
+    # else a way clear of the vases (it may meet other crumbs): every crumb's own line first, then the
+    # turned lines; no way at all that runs at a vase (it would push a crumb into it)
     for i in range(len(lines)):
         for cid in order:
             c, to = np.asarray(crumbs[cid], float), target(cid)
             for s in found[(cid, i)]:
-                legs = ((s, c), (c, to))
-                if any(_segment_distance(v, a, b) < stroke_clearance for v in vases for a, b in legs):
-                    continue
-                off = min((_segment_distance(np.asarray(o, float), a, b) for k, o in crumbs.items() if k != cid
-                           for a, b in legs), default=np.inf)
-                if off > best_off + 1e-9:
-                    best, best_off = (cid, s), off
-    if best is not None:
-        return best
+                if all(_segment_distance(v, a, b) >= stroke_clearance for v in vases for a, b in ((s, c), (c, to))):
+                    return cid, s
     return None, np.asarray(fallback, float)
 
 
