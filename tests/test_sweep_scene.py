@@ -228,3 +228,24 @@ def test_the_simulator_node_places_objects_and_reports_them():
     finally:
         node.close()
     assert "PSM1/sim/objects" in session.undeclared and "PSM1/sim/place_objects" in session.undeclared
+
+
+def test_sigterm_ends_a_sweep_the_way_ctrl_c_does():
+    """``wary sweep`` under SIGTERM: KeyboardInterrupt in the main thread, so that the pool closes its pairs (their
+    processes) instead of leaving them running; the handler before it is back afterwards."""
+    import os
+    import signal
+    import time
+
+    from wary.controller.tasks.sweep.command import sigterm_as_interrupt
+
+    before = signal.getsignal(signal.SIGTERM)
+    closed = []
+    with pytest.raises(KeyboardInterrupt, match="signal 15"):
+        with sigterm_as_interrupt():
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(5)  # interrupted well before
+            finally:
+                closed.append(True)
+    assert closed == [True] and signal.getsignal(signal.SIGTERM) is before

@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 
 #: The sub-command's name (the entry point's name).
 name = "sweep"
@@ -29,7 +32,8 @@ def add_parser(sub) -> None:
             "Learn from examples/sweep/demos (cached after the first run), start `wary sim` with the sweep scene "
             "(a brush on the tool, a dust pan, crumbs and a vase) and `wary run` as processes, then run trials: "
             "each places 1-3 crumbs and the vase over the region the demonstrations cover and sweeps once per crumb: "
-            "it lowers the brush behind the crumb nearest the pan and sends the dust pan as the goal. Reports per "
+            "it lowers the brush behind the crumb nearest the pan and sends the dust pan as the goal (or a via "
+            "point beside the vase when it stands on the crumb's line to the pan). Reports per "
             "trial whether each crumb ended in the pan, every touch of the vase, how far the vase moved and the "
             "time; then a summary."
         ),
@@ -123,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
             if not console.is_terminal:  # no live bar: the same figures on a line
                 say(f"  [{len(finished)}/{n}] {progress_text(finished, n, seconds)}")
 
-        doc = run_sweep(opts, say, on_trial)
+        with sigterm_as_interrupt():
+            doc = run_sweep(opts, say, on_trial)
     status = exit_status(doc["summary"], args.min_success)
     doc["min_success"] = args.min_success
     doc["exit_status"] = status
@@ -140,6 +145,26 @@ def run(args: argparse.Namespace) -> int:
                     f"--min-success {100 * args.min_success:g} %")
         print(f"wary sweep: {why}", file=sys.stderr)
     return status
+
+
+@contextmanager
+def sigterm_as_interrupt():
+    """Within it, SIGTERM (``kill``, a CI runner's timeout) raises KeyboardInterrupt in the main thread, as Ctrl-C
+    does: the sweep then starts no new trial, ends the current ones and stops its simulator and controller
+    processes. Without it, SIGTERM ended ``wary sweep`` at once and left them running (each is in its own
+    process group). Only from the main thread (Python delivers signals there); elsewhere it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def progress_text(finished, n: int, seconds: float) -> str:
