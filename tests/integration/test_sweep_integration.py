@@ -64,13 +64,15 @@ def test_two_harder_trials_through_the_whole_stack(tmp_path, cache_dir):
                 continue
             # each crumb was swept: it is far from where it was placed, and its path says how it went
             assert np.linalg.norm(np.subtract(t["crumb_final"][cid], start)) > 0.03, t
-            path = np.array(t["crumb_paths"][cid])
-            assert len(path) > 10 and np.linalg.norm(path[0] - start) < 0.003
+            path = np.array(t["crumb_paths"][cid])  # its track on the wire, thinned to a point per mm at most
+            assert len(path) >= 3 and np.linalg.norm(path[0] - start) < 0.003, path
+            assert np.linalg.norm(path[-1] - t["crumb_final"][cid]) < 0.005, (path, t["crumb_final"])
         assert t["min_vase_distance_m"] > 0.03  # the brush kept away from the vase
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and doc["figure"] == str(out)
     assert "learned" in proc.stderr  # the first run learned the model into the cache folder
 
 
+@pytest.mark.slow  # 13 s: out of make test's 10 minutes on this machine (make test-all runs it)
 def test_two_pairs_share_the_trials(cache_dir):
     """``--jobs 2``: one trial on each simulator + controller pair, the results merged in trial order, the exit
     status the summary's. Four processes at 500 Hz share this machine's 2 cores (and other suites), so the
@@ -87,6 +89,8 @@ def test_two_pairs_share_the_trials(cache_dir):
     assert len(list(cache_dir.rglob("skill.yaml"))) == 1
 
 
+@pytest.mark.slow  # 15 s: out of make test's 10 minutes on this machine (make test-all runs it); the via
+# point on this placement is checked in make test by tests/test_sweep_passes.py
 def test_trial_32_goes_round_the_vase_by_a_via_point_without_touching_it(cache_dir):
     """The first sessions' one deterministic failure, replayed (``--placement demonstrated``, seed 0, trial 32):
     the vase stands on the crumb's line to the pan, and the brush that carried the crumb round it came down
