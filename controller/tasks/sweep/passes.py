@@ -56,7 +56,8 @@ ANGLES = np.radians([0.0, 20.0, -20.0, 40.0, -40.0])  # turns of a crumb's line 
 VIA_OFFSETS = (0.045, 0.055, 0.065)  # m: a via point's distances from the blocking vase's axis, tried (via_point)
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+def segment_distance_2d(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance (m) from point ``p`` (2,) to the segment from ``a`` (2,) to ``b`` (2,)."""
     d = b - a
     u = 0.0 if float(d @ d) == 0.0 else float(np.clip((p - a) @ d / (d @ d), 0.0, 1.0))
     return float(np.linalg.norm(p - (a + u * d)))
@@ -101,7 +102,7 @@ def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, 
     line = goal - c
     if float(np.linalg.norm(line)) < 1e-9:
         return None
-    blocking = [v for v in vases if _segment_distance(v, c, goal) < stroke_clearance]
+    blocking = [v for v in vases if segment_distance_2d(v, c, goal) < stroke_clearance]
     if not blocking:
         return None
     across = np.array([-line[1], line[0]]) / float(np.linalg.norm(line))
@@ -113,7 +114,7 @@ def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, 
                 w = v + side * r * across
                 if np.any(w < lo) or np.any(w > hi) or any(np.all(w >= a) and np.all(w <= b) for a, b in avoid):
                     continue
-                if all(_segment_distance(u, c, w) >= stroke_clearance and _segment_distance(u, w, goal)
+                if all(segment_distance_2d(u, c, w) >= stroke_clearance and segment_distance_2d(u, w, goal)
                        >= stroke_clearance for u in vases):
                     length = float(np.linalg.norm(w - c) + np.linalg.norm(goal - w))
                     if length < best_len:
@@ -168,32 +169,27 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
                     clear.append(s)
         return clear
 
-    def clean(cid: str, s: np.ndarray) -> bool:
-        # the brush's way, run-up and stroke, passes every vase and every other crumb (its edge would knock
-        # that crumb sideways, off anything a later pass can do)
-        c, to = np.asarray(crumbs[cid], float), target(cid)
-        legs = ((s, c), (c, to))
-        return (all(_segment_distance(v, a, b) >= stroke_clearance for v in vases for a, b in legs)
-                and all(_segment_distance(np.asarray(o, float), a, b) >= sweep_clearance
-                        for k, o in crumbs.items() if k != cid for a, b in legs))
+    def legs(cid: str, s: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        c = np.asarray(crumbs[cid], float)
+        return (s, c), (c, target(cid))  # the brush's way: run-up, then stroke
+
+    def off_vases(cid: str, s: np.ndarray) -> bool:
+        return all(segment_distance_2d(v, a, b) >= stroke_clearance for v in vases for a, b in legs(cid, s))
+
+    def off_crumbs(cid: str, s: np.ndarray) -> bool:
+        # the brush's edge would knock another crumb sideways, off anything a later pass can do
+        return all(segment_distance_2d(np.asarray(o, float), a, b) >= sweep_clearance
+                   for k, o in crumbs.items() if k != cid for a, b in legs(cid, s))
 
     lines = (ANGLES[:1], ANGLES[1:])
     found = {(cid, i): starts(cid, angles) for i, angles in enumerate(lines) for cid in order}
-    # a clean way first: on a crumb's own line (nearest crumb first), then on a turned one
-    for i in range(len(lines)):
-        for cid in order:
-            for s in found[(cid, i)]:
-                if clean(cid, s):
-                    return cid, s
-    # else a way clear of the vases (it may meet other crumbs): every crumb's own line first, then the
-    # turned lines; no way at all that runs at a vase (it would push a crumb into it)
-    for i in range(len(lines)):
-        for cid in order:
-            c, to = np.asarray(crumbs[cid], float), target(cid)
-            for s in found[(cid, i)]:
-                if all(_segment_distance(v, a, b) >= stroke_clearance for v in vases for a, b in ((s, c), (c, to))):
-                    return cid, s
-    return None, np.asarray(fallback, float)
+    # every crumb's own line (nearest crumb first), then the turned lines
+    ways = [(cid, s) for i in range(len(lines)) for cid in order for s in found[(cid, i)]]
+    # a clean way first; else one clear of the vases that may meet other crumbs; never a way that runs at a
+    # vase (it would push a crumb into it)
+    way = next((w for w in ways if off_vases(*w) and off_crumbs(*w)), None) \
+        or next((w for w in ways if off_vases(*w)), None)
+    return way if way is not None else (None, np.asarray(fallback, float))
 
 
 def next_pass(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], goal: np.ndarray,

@@ -40,7 +40,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from wary.controller.tasks.sweep.passes import BEHIND, VASE_CLEARANCE
+from wary.controller.tasks.sweep.passes import BEHIND, VASE_CLEARANCE, segment_distance_2d
 from wary.controller.tasks.sweep.scene import CRUMB, VASE
 
 #: Where unused crumbs are put aside, plane coordinates (m): behind the start and off to the sides,
@@ -108,13 +108,6 @@ def demonstrated_region(places: Mapping[str, np.ndarray]) -> tuple[np.ndarray, n
     if not len(pts):
         raise ValueError("no demonstration shows an object: no region to place objects over")
     return np.min(pts, axis=0), np.max(pts, axis=0)
-
-
-def segment_distance_2d(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance (m) from point ``p`` (2,) to the segment from ``a`` (2,) to ``b`` (2,)."""
-    d = b - a
-    u = 0.0 if float(d @ d) == 0.0 else float(np.clip((p - a) @ d / (d @ d), 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + u * d)))
 
 
 def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
