@@ -52,10 +52,11 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
     world.rig.place(1, [Placement(ids[p.id], to_base(p.xy, origin)[0][:2], p.yaw) for p in placements])
     world.step(300)
     from wary.controller.tasks.sweep.passes import next_pass, tip_keepouts
-    from wary.controller.tasks.sweep.scene import brush_extent, sweep_setup
+    from wary.controller.tasks.sweep.scene import CRUMB, brush_extent, carry_heading, sweep_setup
 
     setup = sweep_setup(scene)
     avoid = tip_keepouts(setup.pan.walls(), brush_extent(setup.brush))
+    max_heading = carry_heading(setup.brush, setup.object_for(CRUMB))  # as the runner
 
     active = [p.id for p in placements if p.cls == "crumb" and not p.parked]
     vases = [p.id for p in placements if p.cls == "vase"]
@@ -76,7 +77,8 @@ def run_trial(model, catalogue, scene, placements, *, seconds: float = 12.0, pas
                 left = {c: pos[ids[c]] for c in active if not here[c]["in_pan"]}
                 lim = model.settings.limits
                 cid, s, to = next_pass(left, [pos[ids[v]] for v in vases], np.array(scene.goal),
-                                       np.array(scene.start), bounds=(lim.lower, lim.upper), avoid=avoid)
+                                       np.array(scene.start), bounds=(lim.lower, lim.upper), avoid=avoid,
+                                       max_heading=max_heading, square_heading=setup.brush.v_angle)
                 if cid is None:  # no way clear of the vase to any crumb left (as the runner)
                     made -= 1
                     break

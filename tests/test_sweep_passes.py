@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from wary.controller.tasks.sweep.passes import (
     BEHIND,
     CRUMB_CLEARANCE,
+    GATHER_WIDTH,
     STEP,
     STROKE_CLEARANCE,
     SWEEP_CLEARANCE,
@@ -74,7 +75,7 @@ def test_a_vase_behind_the_crumb_turns_the_line_and_a_stroke_clear_of_it_comes_f
     assert cid == "c" and np.linalg.norm(s - vase) >= VASE_CLEARANCE
     away = (crumb - GOAL) / np.linalg.norm(crumb - GOAL)
     turn = np.degrees(np.arccos(np.clip((s - crumb) @ away / np.linalg.norm(s - crumb), -1, 1)))
-    assert turn == pytest.approx(20.0, abs=1e-6) or turn == pytest.approx(40.0, abs=1e-6)
+    assert any(turn == pytest.approx(a, abs=1e-6) for a in (10.0, 20.0, 30.0, 40.0))
 
 
 def test_without_a_clear_start_the_pass_starts_at_the_tasks_start():
@@ -180,3 +181,48 @@ def test_every_via_point_clears_every_vase_on_both_legs_and_stays_in_bounds(crum
         return
     assert _seg(vase, crumb, w) >= STROKE_CLEARANCE - 1e-12 and _seg(vase, w, GOAL) >= STROKE_CLEARANCE - 1e-12
     assert np.all(w >= box[0] + 0.005 - 1e-12) and np.all(w <= box[1] - 0.005 + 1e-12)
+
+
+def _run_up_heading(s, crumb):
+    d = np.asarray(crumb) - np.asarray(s)
+    return abs(float(np.arctan2(d[1], d[0])))
+
+
+def test_no_run_up_is_steeper_than_the_brush_carries_a_crumb_and_square_ones_come_first():
+    # seed 0, trial 77: the crumb nearest the pan had one clean way, a run-up 53 degrees off x; the brush (its
+    # long side stays along y) met the crumb with its end and carried it 45 mm sideways, off the pan's mouth
+    from wary.controller.tasks.sweep.scene import BrushSpec, carry_heading, default_objects
+
+    crumbs = {"c0": np.array([0.0791, 0.0146]), "c2": np.array([0.0356, 0.0186])}
+    vase = np.array([0.0349, -0.0219])
+    brush = BrushSpec()
+    limit = carry_heading(brush, default_objects()["crumb"])
+    assert np.degrees(limit) == pytest.approx(49.1, abs=0.1)  # 30 degrees of V + 19 of friction
+    cid, s = pass_start(crumbs, [vase], GOAL, P_I)
+    assert cid == "c0" and _run_up_heading(s, crumbs["c0"]) > brush.v_angle  # clean, but steep
+    cid, s = pass_start(crumbs, [vase], GOAL, P_I, max_heading=np.radians(40.0))
+    assert cid is not None and _run_up_heading(s, crumbs[cid]) <= np.radians(40.0)
+    # within the V's half angle there is no clean way, but crumb_2's own line carries crumb_0 in the V's middle
+    cid, s = pass_start(crumbs, [vase], GOAL, P_I, max_heading=limit, square_heading=brush.v_angle)
+    assert cid == "c2" and _run_up_heading(s, crumbs["c2"]) <= brush.v_angle
+    assert _seg(crumbs["c0"], crumbs["c2"], GOAL) < GATHER_WIDTH
+
+
+def test_a_way_that_knocks_a_crumb_with_the_brushs_edge_comes_after_a_clean_steep_one():
+    # the near crumb's own line runs 12 mm past the other: the brush's edge would knock it sideways
+    near, other = np.array([0.09, 0.0]), np.array([0.07, 0.012])
+    assert GATHER_WIDTH <= _seg(other, near - np.array([BEHIND, 0.0]), near) < SWEEP_CLEARANCE
+    cid, s = pass_start({"near": near, "other": other}, [], GOAL, P_I, max_heading=np.radians(49.0),
+                        square_heading=np.radians(30.0))
+    assert cid == "near"
+    met = _way_clearance(s, near, GOAL, [other])
+    assert met >= SWEEP_CLEARANCE or met < GATHER_WIDTH
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(xy, min_size=1, max_size=3), st.lists(xy, max_size=1), st.floats(0.2, 1.2))
+def test_every_run_up_returned_keeps_within_the_heading_limit(crumbs, vases, limit):
+    named = {f"c{i}": c for i, c in enumerate(crumbs)}
+    cid, s, _ = next_pass(named, vases, GOAL, P_I, max_heading=limit, square_heading=limit / 2)
+    if cid is not None:
+        assert _run_up_heading(s, named[cid]) <= limit + 1e-9

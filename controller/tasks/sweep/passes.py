@@ -18,7 +18,12 @@ workspace (``bounds``, less ``BOUNDS_MARGIN``: the controller refuses a tool out
 dust pan's walls (``avoid``: their footprint grown by the brush's, :func:`tip_keepouts`: the brush
 cannot be set down there). When no distance on the crumb's line is clear, the line is turned about
 the crumb by ``ANGLES`` (the brush then meets the crumb off its middle, and the crumb's learned
-attraction brings it round). A *clean* way comes first: one whose run-up (start to crumb) and stroke
+attraction brings it round), the turn whose run-up is nearest the brush's +x first. No run-up is
+steeper than ``max_heading`` off +x (the runner passes
+:func:`wary.controller.tasks.sweep.scene.carry_heading`, 49 degrees for the shipped brush and crumb):
+the brush's long side stays along y, so a steeper push meets the crumb with the end of one half of
+the V, and the crumb slides along it and off sideways (seed 0, trials 77 and 79 of a run through the
+stack: run-ups 53 and 64 degrees off x carried their crumbs 45 mm sideways, past the pan's mouth). A *clean* way comes first: one whose run-up (start to crumb) and stroke
 (crumb to goal) pass every vase ``stroke_clearance`` off and every other crumb ``sweep_clearance``
 off (the brush's edge would knock that crumb sideways, often next to the vase, where no later pass
 gets it: in a first run of 100 trials through the stack, 15 of 93 crumbs in three-crumb trials were
@@ -52,7 +57,8 @@ VASE_CLEARANCE = 0.040  # m: a start's least distance to a vase's axis (the prot
 STROKE_CLEARANCE = 0.025  # m: a preferred start's straight stroke to the goal passes every vase this far off
 SWEEP_CLEARANCE = 0.022  # m: a clean way passes other crumbs this far off (brush's half width + crumb's half diagonal)
 BOUNDS_MARGIN = 0.005  # m: a start stays this far inside the workspace box
-ANGLES = np.radians([0.0, 20.0, -20.0, 40.0, -40.0])  # turns of a crumb's line tried, in this order
+ANGLES = np.radians([0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0, 40.0, -40.0])  # turns of a crumb's line tried
+GATHER_WIDTH = 0.008  # m: a crumb this near the brush's way is inside the V face's span (half width - half diagonal)
 VIA_OFFSETS = (0.045, 0.055, 0.065)  # m: a via point's distances from the blocking vase's axis, tried (via_point)
 
 
@@ -128,7 +134,9 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
                stroke_clearance: float = STROKE_CLEARANCE, sweep_clearance: float = SWEEP_CLEARANCE,
                bounds: tuple[np.ndarray, np.ndarray] | None = None,
                avoid: Sequence[tuple[np.ndarray, np.ndarray]] = (),
-               goals: Mapping[str, np.ndarray] | None = None) -> tuple[str | None, np.ndarray]:
+               goals: Mapping[str, np.ndarray] | None = None,
+               max_heading: float | None = None, square_heading: float | None = None,
+               gather_width: float = GATHER_WIDTH) -> tuple[str | None, np.ndarray]:
     """The next sweep's crumb and start (2,) m; ``(None, fallback)`` when no crumb has a clear start.
 
     Parameters
@@ -141,6 +149,11 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
     avoid: boxes (lower (2,), upper (2,)) m where no start may lie (the pan, grown by the brush).
     goals: id -> the goal (2,) m of that crumb's pass when it is not ``goal`` (a :func:`via_point`); the
         crumb's line and stroke run to it. The crumbs are still taken nearest ``goal`` first.
+    max_heading: rad; no run-up steeper than this off +x (the brush's V loses a crumb pushed steeper:
+        :func:`wary.controller.tasks.sweep.scene.carry_heading`); None: any.
+    square_heading: rad; run-ups up to this steep (the V's half angle: the crumb is held between both
+        halves) come before steeper ones (module docstring); None: ``max_heading``.
+    gather_width: m; another crumb this near the brush's way is carried along in the V's middle, not knocked.
     """
     goal = np.asarray(goal, float)
     lo, hi = _box(bounds)
@@ -150,7 +163,7 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
     def target(cid: str) -> np.ndarray:
         return np.asarray(goals[cid], float) if goals is not None and cid in goals else goal
 
-    def starts(cid: str, angles: np.ndarray) -> list[np.ndarray]:
+    def starts(cid: str, angles: np.ndarray) -> list[tuple[np.ndarray, float]]:
         c, to = np.asarray(crumbs[cid], float), target(cid)
         others = [np.asarray(o, float) for k, o in crumbs.items() if k != cid]
         away = c - to
@@ -158,15 +171,19 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
         if norm < 1e-9:
             return []
         clear = []
-        for a in angles:
-            u = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ (away / norm)
+        turns = [np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ (away / norm) for a in angles]
+        # the run-up (start to crumb, along -u) nearest the brush's +x first; none steeper than max_heading
+        heading = [abs(float(np.arctan2(-u[1], -u[0]))) for u in turns]
+        for h, u in sorted(zip(heading, turns, strict=True), key=lambda hu: hu[0]):
+            if max_heading is not None and h > max_heading + 1e-12:
+                continue
             for d in np.arange(behind, farthest + 1e-9, step):
                 s = c + d * u
                 if np.all(s >= lo) and np.all(s <= hi) \
                         and not any(np.all(s >= a) and np.all(s <= b) for a, b in avoid) \
                         and all(np.linalg.norm(s - o) >= crumb_clearance for o in others) \
                         and all(np.linalg.norm(s - v) >= vase_clearance for v in vases):
-                    clear.append(s)
+                    clear.append((s, h))
         return clear
 
     def legs(cid: str, s: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
@@ -181,20 +198,31 @@ def pass_start(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], go
         return all(segment_distance_2d(np.asarray(o, float), a, b) >= sweep_clearance
                    for k, o in crumbs.items() if k != cid for a, b in legs(cid, s))
 
+    def knocks_none(cid: str, s: np.ndarray) -> bool:
+        # every crumb the brush meets lies in the V's middle, where it is carried along with this one
+        return all(not gather_width <= segment_distance_2d(np.asarray(o, float), a, b) < sweep_clearance
+                   for k, o in crumbs.items() if k != cid for a, b in legs(cid, s))
+
     lines = (ANGLES[:1], ANGLES[1:])
     found = {(cid, i): starts(cid, angles) for i, angles in enumerate(lines) for cid in order}
     # every crumb's own line (nearest crumb first), then the turned lines
-    ways = [(cid, s) for i in range(len(lines)) for cid in order for s in found[(cid, i)]]
-    # a clean way first; else one clear of the vases that may meet other crumbs; never a way that runs at a
-    # vase (it would push a crumb into it)
-    way = next((w for w in ways if off_vases(*w) and off_crumbs(*w)), None) \
-        or next((w for w in ways if off_vases(*w)), None)
+    ways = [(cid, s, h) for i in range(len(lines)) for cid in order for s, h in found[(cid, i)]]
+    square = min(np.inf if square_heading is None else square_heading, np.inf if max_heading is None else max_heading)
+    tiers = (  # never a way that runs at a vase (it would push a crumb into it)
+        lambda c, s, h: h <= square and off_crumbs(c, s),
+        lambda c, s, h: h <= square and knocks_none(c, s),
+        lambda c, s, h: off_crumbs(c, s),
+        lambda c, s, h: True,
+    )
+    way = next(((c, s) for tier in tiers for c, s, h in ways if tier(c, s, h) and off_vases(c, s)), None)
     return way if way is not None else (None, np.asarray(fallback, float))
 
 
 def next_pass(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], goal: np.ndarray,
               fallback: np.ndarray, *, bounds: tuple[np.ndarray, np.ndarray] | None = None,
-              avoid: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> tuple[str | None, np.ndarray, np.ndarray]:
+              avoid: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+              max_heading: float | None = None,
+              square_heading: float | None = None) -> tuple[str | None, np.ndarray, np.ndarray]:
     """The next sweep: its crumb (None: none clear), start (2,) m and goal (2,) m.
 
     The goal is ``goal`` (the pan) unless a vase stands on the crumb's straight line to it: then the
@@ -208,5 +236,6 @@ def next_pass(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], goa
         w = via_point(c, vases, goal, bounds=bounds, avoid=avoid)
         if w is not None:
             goals[cid] = w
-    cid, start = pass_start(crumbs, vases, goal, fallback, bounds=bounds, avoid=avoid, goals=goals)
+    cid, start = pass_start(crumbs, vases, goal, fallback, bounds=bounds, avoid=avoid, goals=goals,
+                            max_heading=max_heading, square_heading=square_heading)
     return cid, start, (goals.get(cid, goal) if cid is not None else goal)

@@ -41,7 +41,7 @@ from wary.controller.base.errors import WaryError
 from wary.controller.tasks.sweep.model import DEFAULT_SKILL
 from wary.controller.tasks.sweep.passes import next_pass, tip_keepouts
 from wary.controller.tasks.sweep.pool import run_pooled
-from wary.controller.tasks.sweep.scene import CRUMB, brush_extent
+from wary.controller.tasks.sweep.scene import CRUMB, brush_extent, carry_heading
 from wary.controller.tasks.sweep.trials import (
     PLACEMENT_RULES,
     ObjectPlacement,
@@ -125,6 +125,8 @@ class _Stack:
     client: object
     workspace: tuple[np.ndarray, np.ndarray] | None = None  # the model's box, task coordinates (m)
     avoid: tuple = ()  # boxes where no pass may set the tip down (passes.tip_keepouts of the pan's walls)
+    max_heading: float | None = None  # rad: the steepest run-up (scene.carry_heading of the brush and a crumb)
+    square_heading: float | None = None  # rad: run-ups this steep (the brush's V half angle) come first
 
 
 def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
@@ -164,6 +166,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
     places = demonstrated_places(load_demo_dir(opts.demos))
     workspace = _workspace(model_dir)
     avoid = tuple(tip_keepouts(setup.pan.walls(), brush_extent(setup.brush)))
+    crumb = setup.object_for(CRUMB)
+    max_heading = None if crumb is None else carry_heading(setup.brush, crumb)
     objects = [(f"{o.class_name}_{i}", o.class_name) for i, o in enumerate(scene.obstacles)
                if setup.object_for(o.class_name) is not None]
     if not objects:
@@ -201,7 +205,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             sim.start()
             ctl.start()
             client = SweepClient([loopback(sim_port), loopback(ctl_port)])
-            stack = _Stack(sim, ctl, client, workspace, avoid)
+            stack = _Stack(sim, ctl, client, workspace, avoid, max_heading, setup.brush.v_angle)
             _wait_up(stack, opts.timeout)
             if not client.enable_and_home(opts.timeout):
                 raise _fail(f"the arm did not enable and home: {client.state}", sim)
@@ -339,7 +343,8 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         if n and not left:
             break
         target, start, to = next_pass(left, [where[v] for v in vases], to_plane(goal3[None], origin)[0],
-                                      to_plane(start3[None], origin)[0], bounds=workspace, avoid=stack.avoid)
+                                      to_plane(start3[None], origin)[0], bounds=workspace, avoid=stack.avoid,
+                                      max_heading=stack.max_heading, square_heading=stack.square_heading)
         if target is None:  # no way to any crumb left that keeps off the vase: no more passes
             stuck = f"no way clear of the vase to {', '.join(sorted(left))}"
             break
@@ -347,8 +352,6 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         if target is not None and not np.allclose(to3, goal3):
             # a via point: the crumb's pass to the pan comes after it (one more pass, at most one per crumb)
             budget = min(budget + 1, 2 * len(active) + EXTRA_PASSES)
-        if n:
-            _lift(stack, k, opts, start3[2])
         if not _transit(c, s3 + up, opts.timeout):
             raise _fail(f"trial {k}: move_cp above pass {n}'s start did not arrive (arm at {c.position()})", stack.sim)
         if not c.move_to(s3, ARRIVE_TOLERANCE, opts.timeout):
@@ -379,6 +382,9 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         _alive(stack)
         if end is None or end["state"] == "fault":
             break
+        # lifted before the objects are judged: a crumb the brush holds against the pan's floor or wall, or
+        # on its bristles' edge, is not lying in the pan (its bottom is above the floor) until it is let go
+        _lift(stack, k, opts, start3[2])
         time.sleep(0.3)  # let the objects come to rest
     path3 = c.stop_recording()
     _alive(stack)

@@ -150,6 +150,19 @@ def push_standoff(brush: BrushSpec, half_size: float) -> float:
     return float(brush.depth / 2 + half_size * np.tan(brush.v_angle) + half_size)
 
 
+def carry_heading(brush: BrushSpec, obj: BoxObject | CylinderObject) -> float:
+    """The steepest heading (rad from the brush's +x) at which the brush's V carries ``obj`` instead of losing it.
+
+    The brush's long side stays along y, so a push at heading ``h`` meets the object with one half of
+    the V, whose face normal is ``v_angle`` off x. Up to ``v_angle`` the object is held between both
+    halves; beyond, on one half, it stays put on the face while the push lies inside that face's
+    friction cone, ``atan(mu)`` wide, ``mu`` the brush's and the object's coefficients multiplied (as
+    PyBullet does); steeper, it slides along the face to the brush's end and off. For the shipped
+    brush and crumb: 0.52 rad + atan(1.0 x 0.35) = 0.86 rad, 49.1 degrees.
+    """
+    return float(brush.v_angle + np.arctan(brush.friction * obj.friction))
+
+
 def default_objects() -> dict[str, BoxObject | CylinderObject]:
     """A 10 x 10 x 8 mm plastic crumb of 1.5 g and a 2 cm wide, 3 cm tall vase of 30 g."""
     return {
