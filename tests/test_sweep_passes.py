@@ -149,7 +149,13 @@ def test_a_vase_on_the_crumbs_line_sends_the_pass_to_a_via_point_beside_it():
     w = via_point(crumb, [vase], GOAL)
     assert w is not None
     assert _seg(vase, crumb, w) >= STROKE_CLEARANCE - 1e-12 and _seg(vase, w, GOAL) >= STROKE_CLEARANCE - 1e-12
-    assert 0.045 - 1e-12 <= np.linalg.norm(w - vase) <= 0.065 + 1e-12
+    assert 0.035 - 1e-12 <= np.linalg.norm(w - vase) <= 0.07
+    # the least steep legs: the shortest way (45 mm beside the vase) left a last leg 51 degrees off x, which
+    # came into the pan's mouth at a slant, onto a side wall, in 4 of 5 runs through the stack
+    steep = max(_run_up_heading(crumb, w), _run_up_heading(w, GOAL))
+    assert np.degrees(steep) < 45
+    assert via_point(crumb, [vase], GOAL, max_heading=steep - 1e-6) is None
+    assert via_point(crumb, [vase], GOAL, max_heading=np.radians(49.1)) == pytest.approx(w)
     cid, s, to = next_pass({"c": crumb}, [vase], GOAL, P_I)
     assert cid == "c" and to == pytest.approx(w)
     u = (crumb - w) / np.linalg.norm(crumb - w)  # the start is behind the crumb on its line to the via point
@@ -181,6 +187,10 @@ def test_every_via_point_clears_every_vase_on_both_legs_and_stays_in_bounds(crum
         return
     assert _seg(vase, crumb, w) >= STROKE_CLEARANCE - 1e-12 and _seg(vase, w, GOAL) >= STROKE_CLEARANCE - 1e-12
     assert np.all(w >= box[0] + 0.005 - 1e-12) and np.all(w <= box[1] - 0.005 + 1e-12)
+    limit = np.radians(49.1)
+    w = via_point(crumb, [vase], GOAL, bounds=box, max_heading=limit)
+    if w is not None:
+        assert max(_run_up_heading(crumb, w), _run_up_heading(w, GOAL)) <= limit
 
 
 def _run_up_heading(s, crumb):

@@ -18,20 +18,35 @@ workspace (``bounds``, less ``BOUNDS_MARGIN``: the controller refuses a tool out
 dust pan's walls (``avoid``: their footprint grown by the brush's, :func:`tip_keepouts`: the brush
 cannot be set down there). When no distance on the crumb's line is clear, the line is turned about
 the crumb by ``ANGLES`` (the brush then meets the crumb off its middle, and the crumb's learned
-attraction brings it round), the turn whose run-up is nearest the brush's +x first. No run-up is
-steeper than ``max_heading`` off +x (the runner passes
-:func:`wary.controller.tasks.sweep.scene.carry_heading`, 49 degrees for the shipped brush and crumb):
-the brush's long side stays along y, so a steeper push meets the crumb with the end of one half of
-the V, and the crumb slides along it and off sideways (seed 0, trials 77 and 79 of a run through the
-stack: run-ups 53 and 64 degrees off x carried their crumbs 45 mm sideways, past the pan's mouth). A *clean* way comes first: one whose run-up (start to crumb) and stroke
-(crumb to goal) pass every vase ``stroke_clearance`` off and every other crumb ``sweep_clearance``
-off (the brush's edge would knock that crumb sideways, often next to the vase, where no later pass
-gets it: in a first run of 100 trials through the stack, 15 of 93 crumbs in three-crumb trials were
-lost so, against 3 of 76 in two-crumb trials); the crumbs' own lines are searched before the turned
-ones. Without a clean way, a way that only meets other crumbs, every crumb's own line before any
-turned one. A way that passes a vase within ``stroke_clearance`` is never taken: it pushes crumbs
-into the vase (in that first run, 3 trials of 100 touched the vase so). A crumb with no clear way
-is left for later; with none at all, ``(None, fallback)``: the trial makes no more passes.
+attraction brings it round), the turn whose run-up is nearest the brush's +x first.
+
+Which way is taken depends on two things, in this order of tiers (within a tier: the crumbs' own
+lines, nearest crumb first, before turned lines):
+
+1. *square and clean*: the run-up (start to crumb) is at most ``square_heading`` off +x, and the
+   run-up and the stroke (crumb to goal) pass every other crumb ``sweep_clearance`` off;
+2. *square, gathering*: as 1, but other crumbs may lie within ``gather_width`` of the way: in the
+   V's middle, where they are carried along with this one;
+3. *clean and steeper*, up to ``max_heading``;
+4. any way up to ``max_heading``, even one whose brush edge knocks another crumb sideways.
+
+Every tier passes every vase ``stroke_clearance`` off: a way that runs at a vase pushes crumbs into
+it (in the first 100-trial run through the stack, 3 trials touched the vase so). A crumb with no
+such way is left for later; with none at all, ``(None, fallback)``: the trial makes no more passes.
+
+*Why the heading.* The brush's long side stays along y, so a push at heading ``h`` off +x meets the
+crumb with one half of its V. Up to the V's half angle (``square_heading``, the runner passes the
+brush's ``v_angle``, 30 degrees) the crumb is held between both halves; steeper, it rides on one face
+as long as friction holds it (``max_heading``,
+:func:`wary.controller.tasks.sweep.scene.carry_heading`, 49 degrees for the shipped brush and
+crumb); steeper still, it slides off the face's end, sideways. Measured through the stack (seed 0,
+100 trials, 180 of 200 crumbs in, the passes of the session before this rule): a crumb's first pass
+put it in the pan with that one pass 98 times of 103 when its run-up was at most 30 degrees off x,
+43 of 70 when steeper (13/17 at 30-40 degrees, 16/24 at 40-50, 14/29 beyond); of the first passes
+whose way carried another crumb within 8 mm, 8 of 9 trials ended with every crumb in.
+*Why clean.* A crumb the brush's edge meets (between ``gather_width`` and ``sweep_clearance`` off
+its way) is knocked sideways, often next to the vase, where no later pass gets it: in the first
+100-trial run 15 of 93 crumbs in three-crumb trials were lost so, against 3 of 76 in two-crumb trials.
 
 A pass's goal is the pan, unless a vase stands on the crumb's straight line to it (the placement
 rule keeps it off at the start of a trial, but a crumb knocked aside, or a placement of the
@@ -59,7 +74,8 @@ SWEEP_CLEARANCE = 0.022  # m: a clean way passes other crumbs this far off (brus
 BOUNDS_MARGIN = 0.005  # m: a start stays this far inside the workspace box
 ANGLES = np.radians([0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0, 40.0, -40.0])  # turns of a crumb's line tried
 GATHER_WIDTH = 0.008  # m: a crumb this near the brush's way is inside the V face's span (half width - half diagonal)
-VIA_OFFSETS = (0.045, 0.055, 0.065)  # m: a via point's distances from the blocking vase's axis, tried (via_point)
+VIA_OFFSETS = tuple(np.arange(0.035, 0.0651, 0.005))  # m: a via point's distances from the blocking vase's axis
+VIA_SHIFTS = tuple(np.arange(-0.02, 0.0201, 0.005))  # m: and its shifts along the crumb's line (via_point)
 
 
 def segment_distance_2d(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
@@ -83,25 +99,35 @@ def _box(bounds: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.n
     return np.asarray(bounds[0], float)[:2] + BOUNDS_MARGIN, np.asarray(bounds[1], float)[:2] - BOUNDS_MARGIN
 
 
+def _heading(a: np.ndarray, b: np.ndarray) -> float:
+    """How far (rad) the way from ``a`` (2,) to ``b`` (2,) m turns off +x, either side."""
+    d = np.asarray(b, float) - np.asarray(a, float)
+    return abs(float(np.arctan2(d[1], d[0])))
+
+
 def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, *,
               stroke_clearance: float = STROKE_CLEARANCE, offsets: Sequence[float] = VIA_OFFSETS,
-              bounds: tuple[np.ndarray, np.ndarray] | None = None,
-              avoid: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> np.ndarray | None:
+              shifts: Sequence[float] = VIA_SHIFTS, bounds: tuple[np.ndarray, np.ndarray] | None = None,
+              avoid: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+              max_heading: float | None = None) -> np.ndarray | None:
     """Where to push a crumb first (2,) m when a vase stands on its straight line to the goal; None if none does.
 
     A vase within ``stroke_clearance`` of the segment from the crumb to the goal would make the brush
     carry the crumb round it, off the pan's centre line, onto a side wall of the pan (the first
     sessions' trial 32). The via point is beside that vase, ``offsets`` m from its axis across the
-    line, on either side; kept are points inside ``bounds`` and outside ``avoid`` from which both legs
-    (crumb to via point, via point to goal) pass every vase ``stroke_clearance`` off; the shortest
-    way of those is taken (the one nearest the task's stroke instead sent trial 32's crumb 40 mm past
-    its via point, out of reach, offline). None as well when no via point is clear (the pass then goes
-    for the goal).
+    line, on either side, moved by ``shifts`` m along it; kept are points inside ``bounds`` and outside
+    ``avoid`` from which both legs (crumb to via point, via point to goal) pass every vase
+    ``stroke_clearance`` off and run at most ``max_heading`` off +x. Of those, the one whose steeper
+    leg is least steep is taken, the shorter way between equals: the brush's long side stays along y,
+    so a steep leg loses the crumb off the V's end, and a steep last leg enters the pan's mouth at a
+    slant, onto a side wall (trial 32's via point 45 mm beside the vase, the shortest way, left a last
+    leg 51 degrees off x: its crumb went in 1 time of 5 through the stack). None as well when no via
+    point is clear (the pass then goes for the goal).
 
     Parameters
     ----------
-    crumb: (2,) m. vases: (2,) m each. goal: (2,) m. stroke_clearance: m. offsets: m.
-    bounds, avoid: as :func:`pass_start`.
+    crumb: (2,) m. vases: (2,) m each. goal: (2,) m. stroke_clearance: m. offsets, shifts: m.
+    bounds, avoid, max_heading: as :func:`pass_start`.
     """
     c, goal = np.asarray(crumb, float), np.asarray(goal, float)
     vases = [np.asarray(v, float) for v in vases]
@@ -111,20 +137,25 @@ def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, 
     blocking = [v for v in vases if segment_distance_2d(v, c, goal) < stroke_clearance]
     if not blocking:
         return None
-    across = np.array([-line[1], line[0]]) / float(np.linalg.norm(line))
+    along = line / float(np.linalg.norm(line))
+    across = np.array([-along[1], along[0]])
     lo, hi = _box(bounds)
-    best, best_len = None, np.inf
+    best, best_key = None, (np.inf, np.inf)
     for v in blocking:
         for side in (1.0, -1.0):
             for r in offsets:
-                w = v + side * r * across
-                if np.any(w < lo) or np.any(w > hi) or any(np.all(w >= a) and np.all(w <= b) for a, b in avoid):
-                    continue
-                if all(segment_distance_2d(u, c, w) >= stroke_clearance and segment_distance_2d(u, w, goal)
-                       >= stroke_clearance for u in vases):
-                    length = float(np.linalg.norm(w - c) + np.linalg.norm(goal - w))
-                    if length < best_len:
-                        best, best_len = w, length
+                for t in shifts:
+                    w = v + side * r * across + t * along
+                    if np.any(w < lo) or np.any(w > hi) or any(np.all(w >= a) and np.all(w <= b) for a, b in avoid):
+                        continue
+                    steep = max(_heading(c, w), _heading(w, goal))
+                    if max_heading is not None and steep > max_heading:
+                        continue
+                    if all(segment_distance_2d(u, c, w) >= stroke_clearance and segment_distance_2d(u, w, goal)
+                           >= stroke_clearance for u in vases):
+                        key = (round(float(np.degrees(steep))), float(np.linalg.norm(w - c) + np.linalg.norm(goal - w)))
+                        if key < best_key:
+                            best, best_key = w, key
     return best
 
 
@@ -233,7 +264,7 @@ def next_pass(crumbs: Mapping[str, np.ndarray], vases: Sequence[np.ndarray], goa
     vases = [np.asarray(v, float) for v in vases]
     goals = {}
     for cid, c in crumbs.items():
-        w = via_point(c, vases, goal, bounds=bounds, avoid=avoid)
+        w = via_point(c, vases, goal, bounds=bounds, avoid=avoid, max_heading=max_heading)
         if w is not None:
             goals[cid] = w
     cid, start = pass_start(crumbs, vases, goal, fallback, bounds=bounds, avoid=avoid, goals=goals,

@@ -14,8 +14,9 @@
    (:mod:`.passes`): lower the brush onto the table behind the crumb nearest the pan still out of
    it, send the dust pan goal on ``controller/goal`` (or a via point beside a vase that stands on the
    crumb's line to the pan, :func:`.passes.next_pass`) and wait for the controller to finish
-   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift, and
-   the next crumb, until every crumb is in the pan, no crumb left has a way clear of the vase, or
+   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift the
+   brush, look at the objects (a crumb the brush still pressed against the pan's floor or a wall
+   counts once it is let go), and the next crumb, until every crumb is in the pan, no crumb left has a way clear of the vase, or
    ``EXTRA_PASSES`` passes beyond one per crumb and one per via point are spent. If the controller
    stops for a transient reason (the arm's state went stale, a tracking error: this 2-core machine
    is shared), the goal is sent again from where the arm is, at
