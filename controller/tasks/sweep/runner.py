@@ -383,10 +383,13 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         _alive(stack)
         if end is None or end["state"] == "fault":
             break
+        # a stop ends with the controller's brake streaming setpoints: a move_cp now would be overridden
+        wait_until(lambda: c.status is not None and not c.status.get("braking"), 5.0)
+        time.sleep(0.3)  # let the objects come to rest
         # lifted before the objects are judged: a crumb the brush holds against the pan's floor or wall, or
         # on its bristles' edge, is not lying in the pan (its bottom is above the floor) until it is let go
         _lift(stack, k, opts, start3[2])
-        time.sleep(0.3)  # let the objects come to rest
+        time.sleep(0.3)
     path3 = c.stop_recording()
     _alive(stack)
     report = c.fresh_objects()
