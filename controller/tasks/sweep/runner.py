@@ -14,9 +14,8 @@
    (:mod:`.passes`): lower the brush onto the table behind the crumb nearest the pan still out of
    it, send the dust pan goal on ``controller/goal`` (or a via point beside a vase that stands on the
    crumb's line to the pan, :func:`.passes.next_pass`) and wait for the controller to finish
-   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end; a stroke to
-   the pan is ended, by a new goal just ahead of the tip, once its crumb lies ``IN_DEPTH`` past the
-   pan's mouth); draw the brush back ``WITHDRAW`` and lift it, look at the objects, and the next crumb, until every crumb is in the pan, no crumb left has a way clear of the vase, or
+   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); draw the
+   brush back ``WITHDRAW`` and lift it, look at the objects, and the next crumb, until every crumb is in the pan, no crumb left has a way clear of the vase, or
    ``EXTRA_PASSES`` passes beyond one per crumb and one per via point are spent. If the controller
    stops for a transient reason (the arm's state went stale, a tracking error: this 2-core machine
    is shared), the goal is sent again from where the arm is, at
@@ -62,8 +61,6 @@ TRANSIENT_PREFIXES = ("arm state stale", "tracking error")  # stops worth sendin
 MAX_RESUMES = 3
 EXTRA_PASSES = 1  # passes a trial may make beyond one per crumb (:mod:`.passes`)
 GUI_STALE_AFTER = 0.25  # s, wary run --stale-after with --gui (default 0.05)
-IN_DEPTH = 0.012  # m: a stroke to the pan ends once its crumb's centre is this far past the mouth (_trial)
-HOLD_AHEAD = 0.01  # m: where such a stroke is held, ahead of the measured tip (_send_goal)
 WITHDRAW = 0.015  # m the brush is drawn back after a stroke, before the lift: out of its V (13.7 mm deep)
 
 
@@ -137,7 +134,6 @@ class _Stack:
     avoid: tuple = ()  # boxes where no pass may set the tip down (passes.tip_keepouts of the pan's walls)
     max_heading: float | None = None  # rad: the steepest run-up (scene.carry_heading of the brush and a crumb)
     square_heading: float | None = None  # rad: run-ups this steep (the brush's V half angle) come first
-    mouth_x: float = 0.0  # m: the pan's mouth, plane x
 
 
 def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
@@ -216,8 +212,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             sim.start()
             ctl.start()
             client = SweepClient([loopback(sim_port), loopback(ctl_port)])
-            stack = _Stack(sim, ctl, client, workspace, avoid, max_heading, setup.brush.v_angle,
-                           float(setup.pan.inner()[0][0]))
+            stack = _Stack(sim, ctl, client, workspace, avoid, max_heading, setup.brush.v_angle)
             _wait_up(stack, opts.timeout)
             if not client.enable_and_home(opts.timeout):
                 raise _fail(f"the arm did not enable and home: {client.state}", sim)
@@ -375,25 +370,13 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
             raise _fail(f"trial {k}: the controller does not see a ready arm: {c.status and c.status['arm_problem']}",
                         stack.ctl)
         t_goal = time.monotonic()
-        to_pan = bool(np.allclose(to3, goal3))
-
-        def crumb_in() -> bool:
-            # a stroke to the pan ends once its crumb lies in the pan, past the mouth: a crumb in the pan still
-            # draws the brush (its learned attraction), past the goal, onto the pan's walls, and a brush that
-            # comes back from there drags crumbs out of the pan
-            o = c.objects
-            if not to_pan or o is None or not _in_pan(o, target):
-                return False
-            p = next(x["position"] for x in o["objects"] if x["id"] == target)
-            return float(to_plane(np.array([p]), origin)[0][0]) >= stack.mouth_x + IN_DEPTH
-
         while True:
-            end, taken, early = _send_goal(stack, to3, opts.timeout, crumb_in)
+            end, taken = _send_goal(stack, to3, opts.timeout)
             if taken is None:
                 raise _fail(f"trial {k}: the controller did not take the goal", stack.ctl)
             reason = "" if end is None else end.get("reason", "")
             if (end is not None and end["state"] == "stopped" and reason.startswith(TRANSIENT_PREFIXES)
-                    and len(resumes) < MAX_RESUMES and not early and not crumb_in()):
+                    and len(resumes) < MAX_RESUMES):
                 resumes.append(reason)
                 time.sleep(0.2)
                 continue
@@ -402,7 +385,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         t_sweeping += t_pass
         passes.append({"crumb": target, "start": [round(float(v), 5) for v in start],
                        "goal": [round(float(v), 5) for v in to], "time_s": round(t_pass, 3),
-                       "end_state": end["state"] if end is not None else "timeout", "ended_in_pan": early})
+                       "end_state": end["state"] if end is not None else "timeout"})
         _alive(stack)
         if end is None or end["state"] == "fault":
             break
@@ -499,50 +482,24 @@ def _strokes(path3: np.ndarray, z: float, origin, to_plane) -> list[np.ndarray]:
     return [to_plane(np.array(s), origin) for s in out if len(s) > 1]
 
 
-def _send_goal(stack: _Stack, goal3: np.ndarray, timeout: float,
-               done: Callable[[], bool] | None = None) -> tuple[dict | None, bool | None, bool]:
-    """Send the goal; returns (the controller's final status or None on timeout, whether it took the goal, whether
-    the motion was ended early).
+def _send_goal(stack: _Stack, goal3: np.ndarray, timeout: float) -> tuple[dict | None, bool | None]:
+    """Send the goal; returns (the controller's final status or None on timeout, whether it took the goal).
 
-    ``taken`` is None when the controller neither accepted nor rejected the goal within 5 s. ``done``: polled
-    while the arm moves; once it is true the motion is ended where the arm is (a new goal, at the measured
-    tip, ``HOLD_AHEAD`` towards the goal: the controller brakes and holds there), the way a person stops brushing
-    once the crumb is in.
+    ``taken`` is None when the controller neither accepted nor rejected the goal within 5 s.
     """
     from wary.controller.client.controller import wait_until
 
     c = stack.client
-
-    def send(target: np.ndarray) -> bool | None:
-        now = c.fresh_status() or c.status
-        goals, rejected = now["counts"]["goals"], now["counts"]["rejected"]
-        c.send_goal(target)
-        if not wait_until(lambda: c.status["counts"]["goals"] > goals or c.status["counts"]["rejected"] > rejected,
-                          5.0):
-            _alive(stack)
-            return None
-        return c.status["counts"]["goals"] > goals
-
-    taken = send(goal3)
-    if not taken:
-        return None, taken, False
-    goals = c.status["counts"]["goals"]
-    ok = wait_until(lambda: _terminal(c.status, goals) or not stack.ctl.alive() or (done is not None and done()),
-                    timeout, 0.005)
-    if not ok or _terminal(c.status, goals) or not stack.ctl.alive():
-        return (c.status if ok else None), True, False
-    # held a little ahead of the arm, towards the goal: the commands lead the measured tip, and a goal behind
-    # them would turn the brush back against the arm's motion (and drag what it pushes)
-    here = c.position()
-    ahead = goal3 - here
-    reach = float(np.linalg.norm(ahead))
-    held = send(goal3 if reach <= HOLD_AHEAD else here + HOLD_AHEAD * ahead / reach)
-    if held is None:
-        return None, True, True
-    goals = c.status["counts"]["goals"]
-    ok = wait_until(lambda: (_terminal(c.status, goals) or c.status["state"] in ("stopped", "fault"))
-                    and _quiet(c.status) or not stack.ctl.alive(), timeout, 0.005)
-    return (c.status if ok else None), True, True
+    now = c.fresh_status() or c.status
+    goals, rejected = now["counts"]["goals"], now["counts"]["rejected"]
+    c.send_goal(goal3)
+    if not wait_until(lambda: c.status["counts"]["goals"] > goals or c.status["counts"]["rejected"] > rejected, 5.0):
+        _alive(stack)
+        return None, None
+    if c.status["counts"]["goals"] <= goals:
+        return None, False
+    ok = wait_until(lambda: _terminal(c.status, goals + 1) or not stack.ctl.alive(), timeout, 0.005)
+    return (c.status if ok else None), True
 
 
 def _trial_line(r: TrialResult) -> str:
