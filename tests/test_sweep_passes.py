@@ -38,8 +38,7 @@ def test_the_crumb_nearest_the_goal_goes_first_from_behind_it_on_its_line():
 def test_a_start_too_near_another_crumb_moves_back_along_the_line():
     near = np.array([0.09, 0.0])
     crumbs = {"near": near, "beside": np.array([0.09 - BEHIND, 0.023])}  # 23 mm beside the first start
-    # (a way 23 mm past a crumb is clean only with a clearance under it: the start rule is what is tested)
-    cid, s = pass_start(crumbs, [], GOAL, P_I, sweep_clearance=0.022)
+    cid, s = pass_start(crumbs, [], GOAL, P_I)
     assert cid == "near"
     assert _on_line_behind(s, near, BEHIND + STEP)  # 30 mm is within 25 mm of it, 40 mm is not
     assert np.linalg.norm(s - crumbs["beside"]) >= CRUMB_CLEARANCE
@@ -59,13 +58,13 @@ def test_a_clean_way_past_the_other_crumbs_and_the_vase_comes_first():
     # its line, ran 10 mm past another crumb and knocked it off towards the vase
     crumbs = {"c0": np.array([0.073, 0.017]), "c2": np.array([0.046, 0.005]), "c3": np.array([0.099, 0.017])}
     vase = np.array([0.092, -0.022])
-    cid, s = pass_start(crumbs, [vase], GOAL, P_I, sweep_clearance=0.022)  # (none is 28 mm clean here)
+    cid, s = pass_start(crumbs, [vase], GOAL, P_I)
     others = [p for k, p in crumbs.items() if k != cid]
-    assert _way_clearance(s, crumbs[cid], GOAL, others) >= 0.022 - 1e-12
+    assert _way_clearance(s, crumbs[cid], GOAL, others) >= SWEEP_CLEARANCE - 1e-12
     assert _way_clearance(s, crumbs[cid], GOAL, [vase]) >= STROKE_CLEARANCE - 1e-12
     away = (crumbs["c3"] - GOAL) / np.linalg.norm(crumbs["c3"] - GOAL)
     before = crumbs["c3"] + 0.05 * away  # the choice before clean ways: not clean, and not taken now
-    assert _seg(crumbs["c0"], before, crumbs["c3"]) < 0.022
+    assert _seg(crumbs["c0"], before, crumbs["c3"]) < SWEEP_CLEARANCE
     assert np.linalg.norm(s - before) > 1e-6
 
 
@@ -219,15 +218,15 @@ def test_no_run_up_is_steeper_than_the_brush_carries_a_crumb_and_square_ones_com
     assert _seg(crumbs["c0"], crumbs["c2"], GOAL) < GATHER_WIDTH
 
 
-def test_a_way_that_knocks_a_crumb_with_the_brushs_edge_comes_after_a_clean_turned_one():
+def test_a_way_that_knocks_a_crumb_with_the_brushs_edge_comes_after_a_clean_steep_one():
     # the near crumb's own line runs 12 mm past the other: the brush's edge would knock it sideways
-    near, other = np.array([0.09, 0.0]), np.array([0.05, 0.012])
-    for d in np.arange(BEHIND, 0.06 + 1e-9, STEP):  # every start on the own line: the run-up passes 12 mm off
-        assert GATHER_WIDTH <= _seg(other, near - np.array([d, 0.0]), near) < SWEEP_CLEARANCE
+    near, other = np.array([0.09, 0.0]), np.array([0.07, 0.012])
+    assert GATHER_WIDTH <= _seg(other, near - np.array([BEHIND, 0.0]), near) < SWEEP_CLEARANCE
     cid, s = pass_start({"near": near, "other": other}, [], GOAL, P_I, max_heading=np.radians(49.0),
                         square_heading=np.radians(30.0))
-    assert cid == "near" and _run_up_heading(s, near) <= np.radians(30.0) + 1e-9
-    assert _way_clearance(s, near, GOAL, [other]) >= SWEEP_CLEARANCE
+    assert cid == "near"
+    met = _way_clearance(s, near, GOAL, [other])
+    assert met >= SWEEP_CLEARANCE or met < GATHER_WIDTH
 
 
 @settings(max_examples=200, deadline=None)

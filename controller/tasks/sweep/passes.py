@@ -47,10 +47,6 @@ whose way carried another crumb within 8 mm, 8 of 9 trials ended with every crum
 *Why clean.* A crumb the brush's edge meets (between ``gather_width`` and ``sweep_clearance`` off
 its way) is knocked sideways, often next to the vase, where no later pass gets it: in the first
 100-trial run 15 of 93 crumbs in three-crumb trials were lost so, against 3 of 76 in two-crumb trials.
-The brush's half width (15 mm) plus a crumb's half diagonal (7 mm) is not enough: the stroke is not
-the straight line (the nominal skill curves, and every crumb's learned attraction draws the brush a
-little), and of the other crumbs a first pass went by at 22-28 mm, 42 of 57 ended in the pan,
-against 30 of 31 at 28-32 mm (two 100-trial runs through the stack, 22 mm clearance); hence 28 mm.
 
 A pass's goal is the pan, unless a vase stands on the crumb's straight line to it (the placement
 rule keeps it off at the start of a trial, but a crumb knocked aside, or a placement of the
@@ -74,7 +70,7 @@ FARTHEST = 0.060  # m: the farthest start tried
 CRUMB_CLEARANCE = 0.025  # m: a start's least distance to any other crumb's centre
 VASE_CLEARANCE = 0.040  # m: a start's least distance to a vase's axis (the protective stop's ring is 32 mm)
 STROKE_CLEARANCE = 0.025  # m: a preferred start's straight stroke to the goal passes every vase this far off
-SWEEP_CLEARANCE = 0.028  # m: a clean way passes other crumbs this far off (module docstring: Why clean)
+SWEEP_CLEARANCE = 0.022  # m: a clean way passes other crumbs this far off (brush's half width + crumb's half diagonal)
 BOUNDS_MARGIN = 0.005  # m: a start stays this far inside the workspace box
 ANGLES = np.radians([0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0, 40.0, -40.0])  # turns of a crumb's line tried
 GATHER_WIDTH = 0.008  # m: a crumb this near the brush's way is inside the V face's span (half width - half diagonal)

@@ -14,9 +14,11 @@
    (:mod:`.passes`): lower the brush onto the table behind the crumb nearest the pan still out of
    it, send the dust pan goal on ``controller/goal`` (or a via point beside a vase that stands on the
    crumb's line to the pan, :func:`.passes.next_pass`) and wait for the controller to finish
-   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); draw the
-   brush back ``WITHDRAW`` and lift it, look at the objects, and the next crumb, until every crumb is in the pan, no crumb left has a way clear of the vase, or
-   ``EXTRA_PASSES`` passes beyond one per crumb and one per via point are spent. If the controller
+   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift the
+   brush, look at the objects (a crumb the brush still pressed against the pan's floor or a wall
+   counts once it is let go), and the next crumb, until every crumb is in the pan, no crumb left
+   has a way clear of the vase, or ``EXTRA_PASSES`` passes beyond one per crumb and one per via
+   point are spent. If the controller
    stops for a transient reason (the arm's state went stale, a tracking error: this 2-core machine
    is shared), the goal is sent again from where the arm is, at
    most ``MAX_RESUMES`` times in a trial, and the trial reports it. Only the controller moves the arm
@@ -61,7 +63,6 @@ TRANSIENT_PREFIXES = ("arm state stale", "tracking error")  # stops worth sendin
 MAX_RESUMES = 3
 EXTRA_PASSES = 1  # passes a trial may make beyond one per crumb (:mod:`.passes`)
 GUI_STALE_AFTER = 0.25  # s, wary run --stale-after with --gui (default 0.05)
-WITHDRAW = 0.015  # m the brush is drawn back after a stroke, before the lift: out of its V (13.7 mm deep)
 
 
 class SweepError(WaryError):
@@ -108,12 +109,6 @@ class SweepOptions:
 def _fail(msg: str, *procs) -> SweepError:
     logs = [t for t in (p.log_tail() for p in procs) if t]
     return SweepError(msg + ("\n" + "\n".join(logs) if logs else ""))
-
-
-def _quiet(status: dict | None) -> bool:
-    """Whether the controller sends no setpoints: not braking, not planning a goal, not moving."""
-    return status is not None and not status.get("braking") and not status.get("planning") \
-        and status["state"] != "moving"
 
 
 def _terminal(status: dict | None, goals: int) -> bool:
@@ -389,13 +384,11 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         _alive(stack)
         if end is None or end["state"] == "fault":
             break
-        # until the controller streams nothing (a stop's brake, a goal still being planned): any setpoint it
-        # sends cancels a move_cp (the lift of trial 7 of a 100-trial run never arrived so)
-        wait_until(lambda: _quiet(c.status), 5.0)
+        # a stop ends with the controller's brake streaming setpoints: a move_cp now would be overridden
+        wait_until(lambda: c.status is not None and not c.status.get("braking"), 5.0)
         time.sleep(0.3)  # let the objects come to rest
-        # drawn back, then lifted, before the objects are judged: a crumb pressed into the brush's soft V would
-        # be lifted with it (three crumbs in a 100-trial run were left hanging on the lifted brush, over the pan)
-        _withdraw(c, opts.timeout)
+        # lifted before the objects are judged: a crumb the brush holds against the pan's floor or wall, or
+        # on its bristles' edge, is not lying in the pan (its bottom is above the floor) until it is let go
         _lift(stack, k, opts, start3[2])
         time.sleep(0.3)
     path3 = c.stop_recording()
@@ -440,14 +433,6 @@ def _lift(stack: _Stack, k: int, opts: SweepOptions, z: float) -> None:
     if here[2] < z + LIFT - 0.002 and not c.move_to(here + np.array([0.0, 0.0, LIFT]), ARRIVE_TOLERANCE,
                                                     opts.timeout):
         raise _fail(f"trial {k}: lifting the brush did not arrive (arm at {c.position()})", stack.sim)
-
-
-def _withdraw(c, timeout: float) -> bool:
-    """Draw the brush ``WITHDRAW`` m back (-x) along the table, out of what its V pushed; whether it arrived.
-
-    Not arriving is no failure of the stack (the brush may stand against something): the lift follows anyway.
-    """
-    return c.move_to(c.position() - np.array([WITHDRAW, 0.0, 0.0]), ARRIVE_TOLERANCE, min(timeout, 5.0))
 
 
 def _transit(c, target: np.ndarray, timeout: float) -> bool:
