@@ -121,8 +121,10 @@ def via_point(crumb: np.ndarray, vases: Sequence[np.ndarray], goal: np.ndarray, 
     leg is least steep is taken, the shorter way between equals: the brush's long side stays along y,
     so a steep leg loses the crumb off the V's end, and a steep last leg enters the pan's mouth at a
     slant, onto a side wall (trial 32's via point 45 mm beside the vase, the shortest way, left a last
-    leg 51 degrees off x: its crumb went in 1 time of 5 through the stack). None as well when no via
-    point is clear (the pass then goes for the goal).
+    leg 51 degrees off x: its crumb went in 1 time of 5 through the stack; this rule's, (91, 45) mm,
+    legs 38 and 42 degrees, went in 0 times of 3: a last leg steeper than the V's half angle still
+    lands the brush on the side wall). None as well when no via point is clear (the pass then goes
+    for the goal).
 
     Parameters
     ----------
