@@ -80,6 +80,7 @@ def test_unauthenticated_connections_are_closed_within_the_configured_bounds(pki
         usrpwd.cleanup()
 
 
+@pytest.mark.slow  # 21 s (a 20 s attack by construction): make test-all; the router's own bounds are the test above
 @pytest.mark.skipif(bool(namespace_available()), reason=namespace_available() or "available")
 def test_200_idle_sockets_do_not_block_a_new_session_behind_the_firewall(pki):
     done = subprocess.run(

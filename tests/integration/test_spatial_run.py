@@ -96,6 +96,8 @@ def _teach_a_small_cat(folder):
     return person
 
 
+@pytest.mark.slow  # 20 s (two wary learn runs): make test-all; the refusal and the user's file in learning are
+# tests/test_learn_classes.py, a 3-D model through the processes the held-out scene above
 def test_a_users_class_named_like_a_built_in_fails_then_learns_and_runs_with_its_own_file(tmp_path):
     demos = tmp_path / "demos"
     person = _teach_a_small_cat(demos)
@@ -127,6 +129,8 @@ def test_a_users_class_named_like_a_built_in_fails_then_learns_and_runs_with_its
     assert 0.013 < executed < 0.029, executed  # outside its own keep-out, inside the built-in's
 
 
+@pytest.mark.slow  # 17 s: make test-all; the shaft's term on this pole is tests/test_instrument_terms.py, the shaft
+# in the processes' collision check the held-out scene above
 def test_a_tall_object_in_the_shafts_way_is_passed_round_through_the_processes(tmp_path):
     """The pole of tests/test_instrument_terms.py (a 6 cm cylinder 3 cm above the tip's path, on the shaft's
     line) with ``instrument: true``: wary sim builds it as a cylinder (``--classes``), wary run's plan takes
