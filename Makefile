@@ -17,8 +17,8 @@ $(STAMP): pyproject.toml setup.py
 # Both share one temporary folder, where the example models are learned once (tests/conftest.py).
 test: lint
 	@shared=$$(mktemp -d); trap 'rm -rf "$$shared"' EXIT; \
-	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -n 2 -m "not integration" && \
-	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -m integration
+	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -n 2 -m "not integration" --durations=10 && \
+	  WARY_TEST_SHARED=$$shared $(PY) -m pytest -q -m integration --durations=15
 
 # make test and the tests marked slow (tests/conftest.py)
 test-all:

@@ -67,6 +67,95 @@ def test_a_failing_worker_stops_the_others_and_closes_them():
     assert sorted(closed) == [0, 1]
 
 
+def _sigterms_later(*delays):
+    """SIGTERM to this process after each of ``delays`` s (from a timer thread; Python runs the handler in the
+    main thread, which ``sigterm_as_interrupt`` turns into KeyboardInterrupt)."""
+    import os
+    import signal
+
+    timers = [threading.Timer(d, os.kill, (os.getpid(), signal.SIGTERM)) for d in delays]
+    for t in timers:
+        t.start()
+    return timers
+
+
+def _pool_under_signals(delays, *args, **kw):
+    """``run_pooled(*args, **kw)`` inside ``sigterm_as_interrupt`` with SIGTERMs after ``delays`` s; every signal is
+    delivered before the handler is taken back (one after it would end pytest). Returns what the pool raised."""
+    from wary.controller.tasks.sweep.command import sigterm_as_interrupt
+
+    timers = _sigterms_later(*delays)
+    raised = None
+    with sigterm_as_interrupt():
+        try:
+            run_pooled(*args, **kw)
+        except KeyboardInterrupt as exc:
+            raised = exc
+        for t in timers:
+            while t.is_alive():
+                try:
+                    t.join(0.05)
+                except KeyboardInterrupt:  # a signal the pool's wait did not see (none expected)
+                    raised = raised or KeyboardInterrupt("late")
+        time.sleep(0.05)  # the last handler has run
+    return raised
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_first_sigterm_lets_each_worker_end_its_trial_and_close(jobs):
+    """With one worker (``wary sweep``'s default) the pool used to return before it closed: a KeyboardInterrupt
+    raised inside Thread.join marked the running thread finished, the interpreter exited, and the daemon
+    worker died with its simulator and controller still running."""
+    closed, finished, aborted = [], [], []
+
+    @contextmanager
+    def worker(j):
+        try:
+            def run(k):
+                time.sleep(0.6)  # the trial under way when the signal comes
+                finished.append(k)
+                return k
+
+            yield run
+        finally:
+            closed.append(j)
+
+    raised = _pool_under_signals([0.2], 50, jobs, worker, on_abort=lambda: aborted.append(True))
+    assert isinstance(raised, KeyboardInterrupt) and str(raised) == "signal 15"
+    # no new trial, the one under way not cut, every worker closed before the pool raised
+    assert sorted(closed) == list(range(jobs)) and sorted(finished) == list(range(jobs)) and not aborted
+
+
+def test_a_second_sigterm_aborts_and_a_third_does_not_cut_the_closing_short():
+    """Before, a second signal ended the wait at once and the workers' threads died with the interpreter,
+    leaving the simulator and controller processes running: now it calls on_abort (the sweep stops its
+    processes), and the workers still close."""
+    closed, aborted = [], []
+    released = threading.Event()
+
+    @contextmanager
+    def worker(j):
+        try:
+            def run(k):
+                released.wait(10.0)  # a trial that ends only when its processes are stopped
+                return k
+
+            yield run
+        finally:
+            time.sleep(0.6)  # closing takes a while (0.5-1.1 s); the third signal comes meanwhile
+            closed.append(j)
+
+    def abort():
+        aborted.append(time.monotonic())
+        released.set()
+
+    t0 = time.monotonic()
+    raised = _pool_under_signals([0.2, 0.5, 0.8], 4, 2, worker, on_abort=abort)
+    assert isinstance(raised, KeyboardInterrupt) and str(raised) == "signal 15"
+    assert len(aborted) == 1 and aborted[0] - t0 < 2.0  # on the second signal, not after the trial's 10 s
+    assert sorted(closed) == [0, 1]  # the third did not end the wait before the workers closed
+
+
 def test_exit_status_below_min_success_or_on_a_vase_contact():
     good = summarise([_result(0, [True, True]), _result(1, [True])])
     assert good["crumbs"] == 3 and good["crumbs_in_pan"] == 3 and good["crumb_share"] == 1.0

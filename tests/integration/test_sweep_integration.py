@@ -8,8 +8,11 @@ share one cache folder, so the model is learned once (by the first).
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -132,3 +135,58 @@ def test_trial_32_goes_round_the_vase_by_a_via_point_without_touching_it(cache_d
     assert np.linalg.norm(np.subtract(t["crumb_final"]["crumb_0"], crumb)) > 0.05, t
     assert t["vase_contacts"] == 0 and not t["error"] and t["min_vase_distance_m"] > 0.03, t
     assert proc.returncode == doc["exit_status"]
+
+
+def _children(pid: int) -> list[int]:
+    """The live processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(d))
+    return out
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
+@pytest.mark.parametrize("signals", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_sigterm_stops_the_sweep_and_its_simulator_and_controller(cache_dir, signals):
+    """``wary sweep`` (one pair, the default) SIGTERMed mid-trial: it exits 130 and leaves no simulator or
+    controller running. With one SIGTERM the trial under way ends first; with a second 0.3 s later the
+    processes are stopped at once. Before, either left both processes running (tests/test_sweep_command.py
+    says why: the pool's wait believed its worker finished)."""
+    proc = subprocess.Popen([sys.executable, "-m", "wary", "sweep", "--cache-dir", str(cache_dir), "--trials", "5",
+                             "--stale-after", "0.25"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids: list[int] = []
+    try:
+        deadline = time.monotonic() + 90
+        while len(kids) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            kids = _children(proc.pid)
+        assert len(kids) == 2, (kids, proc.poll())
+        time.sleep(4.0)  # the arm homed and the first trial under way
+        for _ in range(signals):
+            proc.send_signal(signal.SIGTERM)
+            time.sleep(0.3)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130 and "wary sweep: interrupted" in err, (proc.returncode, err[-2000:])
+        assert all(_gone(k) for k in kids), (kids, err[-2000:])
+        assert ("stopping the simulator and controller processes now" in out) == (signals == 2), out[-2000:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for k in kids:
+            if not _gone(k):
+                os.killpg(k, signal.SIGKILL)

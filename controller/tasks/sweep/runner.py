@@ -25,7 +25,8 @@
    while it sweeps. The trial is scored from the simulator's ``<arm>/sim/objects`` report: each
    crumb in the pan, every touch of the vase, how far the vase moved, the time the controller swept.
 4. **Report** per trial and a summary (JSON with ``--json``), and optionally a top view of one trial
-   (:mod:`.figure`). Everything is shut down at the end, whatever happens.
+   (:mod:`.figure`). Everything is shut down at the end, whatever happens (a first Ctrl-C or SIGTERM lets
+   the current trial end, a second stops the processes at once: :mod:`.pool`).
 """
 
 from __future__ import annotations
@@ -203,6 +204,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
         ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--listen", loopback(ctl_port),
                           "--connect", loopback(sim_port), *stale, name=f"run{j}" if jobs > 1 else "run")
         client = None
+        with lock:
+            started.extend((sim, ctl))
         try:
             sim.start()
             ctl.start()
@@ -231,6 +234,15 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             sim.cleanup()
 
     lock = threading.Lock()
+    started: list = []  # every pair's processes, for a second Ctrl-C / SIGTERM (pool.run_pooled's on_abort)
+
+    def abort() -> None:
+        say("interrupted again: stopping the simulator and controller processes now")
+        with lock:
+            procs = list(started)
+        for p in procs:
+            p.stop(2.0)
+
     say(f"starting {jobs} simulator and controller pair(s); {len(runs)} trial(s)"
         + ("" if opts.only is None else f" of {opts.trials} ({', '.join(map(str, runs))})") + f", seed {opts.seed}")
 
@@ -241,7 +253,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             on_trial(finished, len(runs), time.monotonic() - (t_trials[0] or time.monotonic()))
 
     finished: list[TrialResult] = []
-    results = run_pooled(len(runs), jobs, pair, done)
+    results = run_pooled(len(runs), jobs, pair, done, abort)
     ctl_log = "\n".join(logs[j] for j in sorted(logs) if logs[j])
     summary = summarise(results)
     doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
