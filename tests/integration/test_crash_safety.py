@@ -128,7 +128,7 @@ def restore_old(model: Path, learned: dict) -> None:
         (model / rel).write_bytes(data)
 
 
-@pytest.mark.slow  # 15 s; the random-moment kills below run in make test
+@pytest.mark.slow  # 15 s
 def test_learn_killed_at_every_write_step_leaves_old_or_new_model(learned):
     model = learned["root"] / "at_fsync"
     outcomes = []
@@ -148,6 +148,8 @@ def test_learn_killed_at_every_write_step_leaves_old_or_new_model(learned):
     assert hidden_leftovers(model.parent) == []
 
 
+@pytest.mark.slow  # 19 s with its fixture: make test-all; the model's atomic write is tests/test_atomic.py, a kill
+# at random moments through the processes the recording test below
 def test_learn_killed_at_random_moments_leaves_old_or_new_model(learned):
     rng = random.Random(7)
     for i in range(4):

@@ -452,6 +452,7 @@ class RouterRig(Rig):
 STALE = re.compile(r"^arm state stale: no measured_cp for (\d+) ms$")
 
 
+@pytest.mark.slow  # 13 s: make test-all; a router killed mid-motion is tests/integration/test_fault_injection.py's
 @NEVER_RERUN
 def test_router_killed_and_restarted_mid_motion_stops_reports_and_recovers(planar_model_dir, tmp_path):
     r = RouterRig(planar_model_dir, tmp_path)
