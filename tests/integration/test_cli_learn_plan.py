@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from wary.controller.formats.demonstrations import read_trajectory_csv
 from wary.controller.model.files import read_model
 
@@ -34,6 +35,8 @@ def test_learn_writes_a_model_any_class_name(tmp_path):
     assert (tmp_path / "model" / "obstacle_classes" / "hedgehog.yaml").is_file()
 
 
+@pytest.mark.slow  # 12 s (two CLI processes): make test-all; wary plan is tests/test_cli_plan.py, its figure
+# tests/test_plot_figure.py, and the CLI as a process the tests beside it
 def test_plan_and_plot(planar_model_dir, tmp_path):
     scene = EXAMPLES / "heldout" / "scenes" / "cat_chair.yaml"
     out = wary("plan", scene, "--model", planar_model_dir, "-o", tmp_path / "path.csv", "--plot", tmp_path / "p.png")

@@ -27,6 +27,8 @@ MEASURED_CP = "PSM1/measured_cp"
 LIFETIME_S = 6.0
 
 
+@pytest.mark.slow  # 10 s (a certificate living 6 s): make test-all; issuing and renewing are tests/test_certs.py,
+# the routers' admission the deploy tests in make test
 def test_an_expired_certificate_is_cut_off_and_a_renewed_one_admitted(tmp_path):
     make_dev_certs(tmp_path / "certs", DEFAULT_NAMES)
     ca = load_ca(tmp_path / "certs" / "ca.crt", tmp_path / "certs" / "ca.key")

@@ -179,7 +179,7 @@ def test_sigterm_stops_the_sweep_and_its_simulator_and_controller(cache_dir, sig
             time.sleep(0.2)
             kids = _children(proc.pid)
         assert len(kids) == 2, (kids, proc.poll())
-        time.sleep(4.0)  # the arm homed and the first trial under way
+        time.sleep(2.5)  # the arm homed and the first trial under way
         for _ in range(signals):
             proc.send_signal(signal.SIGTERM)
             time.sleep(0.3)
