@@ -278,6 +278,7 @@ JUMP = re.compile(r"^clock jump: relay/PSM1/(measured_cp|operating_state) stamps
 DOUBT = "relay/PSM1/operating_state in doubt: "  # the stop when an operating_state beats measured_cp to it
 
 
+@pytest.mark.slow  # 7 s: make test-all; the same through the service's step is tests/test_service_fault_states.py
 @NEVER_RERUN
 def test_an_arm_clock_jump_stops_the_motion_and_a_new_goal_then_reaches(rig):
     c = rig.client
@@ -347,6 +348,7 @@ def test_a_goal_from_a_jumped_clock_is_held_until_a_second_one_confirms_it(rig):
 # ------------------------------------------------------------------------------ model directory
 
 
+@pytest.mark.slow  # 8 s: make test-all; the same through the service's step is tests/test_service_fault_states.py
 @RERUN_ON_STALL
 def test_a_model_replaced_while_moving_is_used_from_the_next_goal(rig):
     c = rig.client
