@@ -207,3 +207,35 @@ def test_the_crumbs_standoff_is_where_the_brush_shape_seats_it():
     assert derived == pytest.approx(0.005 + 0.005 * np.tan(0.52) + 0.005)
     assert sweep_catalogue()["crumb"].spec.standoff == pytest.approx(derived, abs=0.0005)
     assert push_standoff(BrushSpec(v_angle=0.0), 0.005) == pytest.approx(0.010)  # a flat face: just touching
+
+
+class _Proc:
+    def __init__(self, alive=True):
+        self.live = alive
+
+    def alive(self):
+        return self.live
+
+    def log_tail(self):
+        return ""
+
+
+def test_the_start_up_wait_outlasts_the_stage_timeout_while_the_controller_lives_and_fails_fast_if_it_dies():
+    """The first ``wary sweep`` after a pip install stopped on "the controller did not start" after its 30 s
+    stage timeout while ``wary run`` compiled its kernels; the same command came up in seconds the second
+    time. The start-up wait now lasts as long as the process lives (up to START_TIMEOUT)."""
+    from types import SimpleNamespace
+
+    from wary.controller.tasks.sweep.runner import SweepError, _Stack, _wait_up
+
+    client = SimpleNamespace(pose=object(), objects={}, status=None)
+    stack = _Stack(_Proc(), _Proc(), client)
+    threading.Timer(0.5, setattr, (client, "status", {"state": "idle"})).start()
+    t0 = time.monotonic()
+    _wait_up(stack, 0.1)  # came up after 0.5 s, five times the stage timeout
+    assert 0.4 < time.monotonic() - t0 < 5.0
+    dead = _Stack(_Proc(), _Proc(alive=False), SimpleNamespace(pose=object(), objects={}, status=None))
+    t0 = time.monotonic()
+    with pytest.raises(SweepError, match="the controller did not start"):
+        _wait_up(dead, 0.1)
+    assert time.monotonic() - t0 < 1.0

@@ -16,6 +16,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+#: s a started ``wary sim`` or ``wary run`` may take to come up while it is alive: the first start after an
+#: install compiles the controller's numba kernels into the fresh site-packages (a wheel in a new venv on
+#: this 2-core machine: the first ``wary sweep`` stopped on "the controller did not start" after its 30 s;
+#: the same command then came up in seconds). A process that exits is reported at once, whatever this is.
+START_TIMEOUT = 300.0
+
 
 def free_tcp_port() -> int:
     """A TCP port on 127.0.0.1 that was free a moment ago."""
