@@ -18,8 +18,8 @@ from pathlib import Path
 
 #: s a started ``wary sim`` or ``wary run`` may take to come up while it is alive: the first start after an
 #: install compiles the controller's numba kernels into the fresh site-packages (a wheel in a new venv on
-#: this 2-core machine: the first ``wary sweep`` stopped on "the controller did not start" after its 30 s;
-#: the same command then came up in seconds). A process that exits is reported at once, whatever this is.
+#: this 2-core machine: a task's first run stopped on "the controller did not start" after its 30 s stage
+#: timeout; the same command then came up in seconds). A process that exits is reported at once.
 START_TIMEOUT = 300.0
 
 
