@@ -162,7 +162,8 @@ def _gone(pid: int) -> bool:
         return True
 
 
-@pytest.mark.parametrize("signals", [1, pytest.param(2, marks=pytest.mark.slow)])
+@pytest.mark.slow  # 13 s and 6 s: make test-all; the pool's waits under real signals are tests/test_sweep_command.py
+@pytest.mark.parametrize("signals", [1, 2])
 def test_sigterm_stops_the_sweep_and_its_simulator_and_controller(cache_dir, signals):
     """``wary sweep`` (one pair, the default) SIGTERMed mid-trial: it exits 130 and leaves no simulator or
     controller running. With one SIGTERM the trial under way ends first; with a second 0.3 s later the
