@@ -23,6 +23,15 @@ from pathlib import Path
 START_TIMEOUT = 300.0
 
 
+def came_up(proc, ready, timeout: float) -> bool:
+    """Wait until ``ready()`` while ``proc`` (a :class:`WaryProcess`) lives, up to ``max(timeout, START_TIMEOUT)``
+    s; whether it came up (False as soon as the process exits)."""
+    from wary.controller.client.controller import wait_until
+
+    wait_until(lambda: ready() or not proc.alive(), max(float(timeout), START_TIMEOUT))
+    return proc.alive() and bool(ready())
+
+
 def free_tcp_port() -> int:
     """A TCP port on 127.0.0.1 that was free a moment ago."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:

@@ -69,7 +69,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
     """Run the demo; returns the figures (also written as JSON beside the PNG). Raises :class:`DemoError`."""
     from wary.controller.base.atomic import atomic_write_text
     from wary.controller.client.controller import ControllerClient, wait_until
-    from wary.controller.client.processes import START_TIMEOUT, WaryProcess, free_tcp_port, loopback
+    from wary.controller.client.processes import WaryProcess, came_up, free_tcp_port, loopback
     from wary.controller.formats.plane import to_base, to_plane
     from wary.controller.formats.scene import load_scene
     from wary.controller.learning.cache import cached_model
@@ -112,10 +112,10 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
         client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
         say("starting the simulator and the controller ...")
         say(view_hint([loopback(sim_port), loopback(ctl_port)], model=str(model_dir)))
-        up = max(opts.timeout, START_TIMEOUT)  # while it lives: a first start after an install compiles kernels
-        if not wait_until(lambda: client.pose is not None or not sim.alive(), up) or not sim.alive():
+        # as long as each lives (processes.START_TIMEOUT): a first start after an install compiles kernels
+        if not came_up(sim, lambda: client.pose is not None, opts.timeout):
             raise _fail("the simulator did not start", sim)
-        if not wait_until(lambda: client.status is not None or not ctl.alive(), up) or not ctl.alive():
+        if not came_up(ctl, lambda: client.status is not None, opts.timeout):
             raise _fail("the controller did not start", ctl)
         if not client.enable_and_home(opts.timeout):
             raise _fail(f"the arm did not enable and home: {client.state}", sim)

@@ -56,12 +56,6 @@ def run_pooled(n: int, jobs: int, open_worker: Callable[[int], AbstractContextMa
 
     def work(j: int) -> None:
         try:
-            _work(j)
-        finally:
-            closed[j].set()
-
-    def _work(j: int) -> None:
-        try:
             with open_worker(j) as run:
                 while (k := take()) is not None:
                     res = run(k)
@@ -73,6 +67,8 @@ def run_pooled(n: int, jobs: int, open_worker: Callable[[int], AbstractContextMa
             with lock:
                 errors.append(exc)
             stop.set()
+        finally:
+            closed[j].set()
 
     # a worker's end is an Event, not Thread.join: a KeyboardInterrupt raised in join() can leave the thread
     # marked as finished while it runs (CPython 3.11's _wait_for_tstate_lock releases the lock it did not get)

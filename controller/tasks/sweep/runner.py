@@ -305,15 +305,14 @@ def _wait_up(stack: _Stack, timeout: float) -> None:
     :data:`~wary.controller.client.processes.START_TIMEOUT` (its first start after an install compiles
     kernels) or ``timeout`` s if longer; a process that exits fails at once."""
     from wary.controller.client.controller import wait_until
-    from wary.controller.client.processes import START_TIMEOUT
+    from wary.controller.client.processes import came_up
 
     c = stack.client
-    up = max(float(timeout), START_TIMEOUT)
-    if not wait_until(lambda: c.pose is not None or not stack.sim.alive(), up) or not stack.sim.alive():
+    if not came_up(stack.sim, lambda: c.pose is not None, timeout):
         raise _fail("the simulator did not start", stack.sim)
     if not wait_until(lambda: c.objects is not None, timeout):
         raise _fail("the simulator publishes no sim/objects: is the scene a sweeping-task scene?", stack.sim)
-    if not wait_until(lambda: c.status is not None or not stack.ctl.alive(), up) or not stack.ctl.alive():
+    if not came_up(stack.ctl, lambda: c.status is not None, timeout):
         raise _fail("the controller did not start", stack.ctl)
 
 
