@@ -11,13 +11,13 @@ import subprocess
 import sys
 
 import pytest
+from wary.controller.client.starvation import starvation_evidence
 
 from tests.support.service_rig import (
     RERUN_ON_STALL,
     LoadStall,
     StallEvidence,
     raise_if_starved,
-    starvation_evidence,
 )
 
 NO_COMPILES = {"count": 0, "seconds": 0.0, "last": []}

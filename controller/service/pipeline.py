@@ -175,7 +175,7 @@ class TickPipeline:
         elapsed = now - st.t_plan
         p_pred, v_now = state_at(st.s0, st.U, dt, elapsed)
         if fresh:
-            p_est = self._correct(st, p_pred, m, inp.pose.arrival, dt_tick)
+            p_est = self._correct(st, p_pred, m, inp.pose.shown_at, dt_tick)  # a late delivery judged at its time
             if p_est is None:
                 return None
         else:  # no new measurement since the last tick: the prediction alone
@@ -201,8 +201,8 @@ class TickPipeline:
 
     def _correct(self, st: Stream, p_pred: np.ndarray, m: np.ndarray, arrival: float,
                  dt_tick: float) -> np.ndarray | None:
-        """The predicted position (d,) m corrected by a new measurement ``m`` that arrived at ``arrival`` s;
-        None after a tracking error stopped the motion."""
+        """The predicted position (d,) m corrected by a new measurement ``m`` that shows the arm at ``arrival`` s
+        (:attr:`~.inputs.PoseSample.shown_at`); None after a tracking error stopped the motion."""
         if self.lag.measured(arrival, m) is not None and self.settings.adapt_lag:
             st.estimator.lag = self.lag_in_use
         p_est = st.estimator.estimate(p_pred, m, arrival, dt_tick)

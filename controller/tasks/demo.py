@@ -34,6 +34,7 @@ from wary.controller.base.errors import WaryError
 DEMO_PLANE_ORIGIN = (-0.10, -0.075, -0.15)
 APPROACH_HEIGHT = 0.03  # m above the plane before going down onto the start
 ARRIVAL_TOLERANCE = 0.002  # m: the demo passes when the arm ends this close to the goal
+STARVED_NOTE = "the simulator was starved of CPU during the motion"  # a stop's message says so when it was
 
 
 class DemoError(WaryError):
@@ -127,7 +128,8 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
                 raise _fail(f"move_cp to {target} did not arrive (arm at {client.position()})", sim)
         if not wait_until(lambda: client.status is not None and client.status["arm_problem"] == "", 5.0):
             raise _fail(f"the controller does not see a ready arm: {client.status['arm_problem']}", ctl)
-        contacts_before = (client.fresh_sim_status() or {}).get("contacts", {})
+        sim_before = client.fresh_sim_status() or {}
+        contacts_before = sim_before.get("contacts", {})
         say(f"goal {np.round(goal3, 4).tolist()} m sent on controller/goal")
         client.start_recording()
         t_goal = time.monotonic()
@@ -149,7 +151,8 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
         ctl_log = ctl.cleanup()
         sim.cleanup()
     if end["state"] != "holding":
-        raise DemoError(f"the controller stopped before the goal: {end['state']}: {end['reason']}\n{ctl_log[-2000:]}")
+        raise DemoError(f"the controller stopped before the goal: {end['state']}: {end['reason']}"
+                        f"{_load_note(sim_before, sim_status)}\n{ctl_log[-2000:]}")
     path = to_plane(path3, origin)
     labels = [o.class_name for o in scene.obstacles]
     executed = {lab: float(np.min(np.linalg.norm(path - np.array(o.position), axis=1)))
@@ -189,6 +192,17 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
     if any(contacts.values()):
         raise DemoError(f"the arm touched an obstacle in the simulator: {contacts}")
     return figures
+
+
+def _load_note(before: dict, after: dict) -> str:
+    """What the simulator said about its CPU while the arm moved, for a stop's message."""
+    from wary.controller.client.starvation import starvation_evidence
+
+    evidence = starvation_evidence(before, after)
+    if evidence is None:
+        return "\n(the simulator reports it kept its schedule meanwhile)"
+    return (f"\n{STARVED_NOTE}: {evidence}; on a computer this loaded the simulated arm falls behind "
+            "its commands (close other work, or run it again)")
 
 
 def _mm(x) -> str:

@@ -27,6 +27,7 @@ from wary.controller.model.files import read_model
 from wary.controller.obstacles.terms import HorizonObstacles, SceneObstacle
 from wary.controller.planning.plan import plan
 from wary.controller.service.goals import nominal_duration
+from wary.controller.tasks.demo import STARVED_NOTE
 from wary.controller.wire import codec
 from wary.controller.wire.errors import DecodeError
 from wary.obstacle_classes.catalogue import load_catalogue
@@ -40,6 +41,7 @@ from tests.support.service_rig import (
     ORIGIN,
     RERUN_ON_STALL,
     Rig,
+    load_stall,
     nominal_path,
     raise_if_starved,
 )
@@ -52,10 +54,14 @@ KEEP_OUT_CAT = 0.015 + 0.010 + 0.004  # m: cat sphere + its safety margin + the 
 # ------------------------------------------------------------------------------------------ wary demo
 
 
+@RERUN_ON_STALL
 def test_wary_demo_reaches_the_goal_keeping_each_class_distance_without_collision(planar_model_dir, tmp_path):
     out = tmp_path / "demo.png"
     proc = subprocess.run([sys.executable, "-m", "wary", "demo", "--model", str(planar_model_dir), "-o", str(out)],
                           capture_output=True, text=True, timeout=240)
+    if proc.returncode != 0 and STARVED_NOTE in proc.stderr:  # a stop, and the simulator's evidence with it
+        lines = proc.stderr.splitlines()
+        load_stall(" / ".join([lines[0], *(x for x in lines if STARVED_NOTE in x)]))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "(given)" in proc.stdout and "time to goal" in proc.stdout and "latency p50" in proc.stdout
     assert f"--model {planar_model_dir}, then open Foxglove on ws://localhost:8765" in proc.stdout  # the live view

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from typing import NamedTuple
 
 import numpy as np
 import pytest
 import yaml
 from wary.controller.client.controller import ControllerClient, wait_until
 from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
+from wary.controller.client.starvation import starvation_evidence
 from wary.controller.formats.demonstrations import write_demonstration
 from wary.controller.formats.scene import ObstacleSpec, load_scene
 from wary.controller.model.files import read_model
@@ -25,15 +27,24 @@ from wary.sim.demonstrator import Demonstrator, Response, spatial_board
 from wary.sim.launch import SimProcess
 
 from tests.support.paths import SPATIAL
-from tests.support.service_rig import RERUN_ON_STALL, raise_if_starved
+from tests.support.service_rig import RERUN_ON_STALL, load_stall, raise_if_starved
 
 pytestmark = pytest.mark.integration
 
 
-def run_scene(model_dir, scene_file, *sim_args: str, holding: bool = True) -> tuple[dict, np.ndarray, dict]:
+class Ran(NamedTuple):
+    """One motion through the processes: the final status, the measured path (n, 3) m, the simulator's
+    contacts per obstacle, and the simulator's evidence of starvation during it (None: it kept its schedule)."""
+
+    end: dict
+    path: np.ndarray
+    contacts: dict
+    starved: str | None
+
+
+def run_scene(model_dir, scene_file, *sim_args: str, holding: bool = True) -> Ran:
     """``wary sim`` (the scene, the tool at its start; ``sim_args`` more options) and ``wary run`` (the model):
-    send the scene's goal, wait for the end (``holding``: require it to end there); returns (the final status,
-    the measured path (n, 3), the simulator's contacts)."""
+    send the scene's goal, wait for the end (``holding``: require it to end there)."""
     scene = load_scene(scene_file)
     sim_port, ctl_port = free_tcp_port(), free_tcp_port()
     sim = SimProcess("--enabled", "--at-start", "--scene", str(scene_file), *sim_args, port=sim_port)
@@ -55,9 +66,9 @@ def run_scene(model_dir, scene_file, *sim_args: str, holding: bool = True) -> tu
         assert end is not None, ctl.log_text()[-3000:]
         raise_if_starved(end, client, sim_before)  # a LoadStall only with the simulator's evidence
         assert end["state"] == "holding" or not holding, (end["state"], end["reason"], ctl.log_text()[-3000:])
-        after = (client.fresh_sim_status() or {}).get("contacts", {})
-        contacts = {k: v - before.get(k, 0) for k, v in after.items()}
-        return end, path, contacts
+        sim_after = client.fresh_sim_status() or {}
+        contacts = {k: v - before.get(k, 0) for k, v in sim_after.get("contacts", {}).items()}
+        return Ran(end, path, contacts, starvation_evidence(sim_before, sim_after))
     finally:
         if client is not None:
             client.close()
@@ -69,7 +80,7 @@ def run_scene(model_dir, scene_file, *sim_args: str, holding: bool = True) -> tu
 def test_a_heldout_3d_scene_runs_to_the_goal_without_contact(spatial_model_dir):
     scene_file = SPATIAL / "heldout" / "scenes" / "cat_vase.yaml"
     scene = load_scene(scene_file)
-    end, path, contacts = run_scene(spatial_model_dir, scene_file)
+    end, path, contacts, starved = run_scene(spatial_model_dir, scene_file)
     assert sum(contacts.values()) == 0, contacts
     # README "In 3-D": at the goal (0.05 mm), 41.4 / 24.4 mm from the cat / the vase against 41.9 / 24.3
     # planned; the bounds: the controller's own arrival test (1 mm), executed within 5 % of planned
@@ -78,6 +89,9 @@ def test_a_heldout_3d_scene_runs_to_the_goal_without_contact(spatial_model_dir):
     planned = plan(read_model(spatial_model_dir), scene, catalogue_for(spatial_model_dir)).clearances
     for ob, want in zip(scene.obstacles, planned, strict=True):  # each object's learned distance, kept
         executed = float(np.min(np.linalg.norm(path - np.array(ob.position), axis=1)))
+        if abs(executed - want) > 0.05 * want and starved:  # the simulated arm fell behind its commands
+            load_stall(f"{ob.class_name} passed at {1000 * executed:.1f} mm, planned {1000 * want:.1f} mm; "
+                       f"the simulator was starved: {starved}")
         assert abs(executed - want) <= 0.05 * want, (ob.class_name, executed, want)
 
 
@@ -122,7 +136,7 @@ def test_a_users_class_named_like_a_built_in_fails_then_learns_and_runs_with_its
     scene_file = tmp_path / "scene.yaml"
     scene_file.write_text(yaml.safe_dump({"start": board.start.tolist(), "goal": board.goal.tolist(),
                                           "obstacles": [{"class": "cat", "position": cat.tolist()}]}))
-    end, path, contacts = run_scene(tmp_path / "model", scene_file)
+    end, path, contacts, _ = run_scene(tmp_path / "model", scene_file)
     assert sum(contacts.values()) == 0 and end["counts"]["pauses"] == 0, (contacts, end["counts"])
     assert np.linalg.norm(path[-1] - board.goal) < 0.002
     executed = float(np.min(np.linalg.norm(path - cat, axis=1)))
@@ -151,12 +165,12 @@ def test_a_tall_object_in_the_shafts_way_is_passed_round_through_the_processes(t
         (model_dir / "obstacle_classes" / "pole.yaml").write_text(
             (tmp_path / f"classes_{instrument}" / "obstacle_classes" / "pole.yaml").read_text())
         ends[instrument] = run_scene(model_dir, scene_file, "--classes", str(model_dir), holding=instrument)
-    end, path, contacts = ends[True]
+    end, path, contacts, _ = ends[True]
     assert contacts and sum(contacts.values()) == 0, contacts
     assert end["counts"]["pauses"] == 0, end["counts"]  # no protective stop: the plan kept the shaft clear
     assert np.linalg.norm(path[-1] - GOAL) < 0.001
     # the same class at the tip: the plan leads the shaft into the pole, the FCL check stops the arm before it
-    tip_end, _, tip_contacts = ends[False]
+    tip_end, _, tip_contacts, _ = ends[False]
     assert tip_end["state"] == "stopped" and tip_end["reason"].startswith("protective stop: the planned path "
                                                                           "collides with 'pole'"), tip_end["reason"]
     assert sum(tip_contacts.values()) == 0, tip_contacts

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from wary.controller.client.controller import ControllerClient, wait_until
 from wary.controller.client.processes import WaryProcess, free_tcp_port, loopback
+from wary.controller.client.starvation import counters, starvation_evidence
 from wary.controller.formats.plane import DEFAULT_PLANE_ORIGIN, to_base, to_plane
 from wary.controller.model.files import read_model
 from wary.controller.service.goals import nominal_duration
@@ -105,38 +106,13 @@ class LoadStall(AssertionError):
     On a 2-core machine shared with other work the simulator is now and then not scheduled for 50 ms
     and the controller stops, as it must; the safety behaviour itself is tested by the
     killed-simulator and freshness tests, which are never rerun. Only :data:`RERUN_ON_STALL` tests
-    rerun on it, and only with the simulator's evidence (:func:`starvation_evidence`).
+    rerun on it, and only with the simulator's evidence
+    (:func:`wary.controller.client.starvation.starvation_evidence`).
     """
 
 
 class StallEvidence(UserWarning):
     """The evidence behind a :class:`LoadStall`, shown in pytest's warnings summary."""
-
-
-# The simulator's evidence of starvation, between the sim/status before a motion and the first one
-# after its stop (each published at 1 Hz, so the window is the motion widened by up to 1 s each
-# side): a resynchronisation of its physics loop (``overruns``: more than 50 steps, 50 ms, behind) or
-# a gap of more than 25 ms between two of its measured_cp publishes (``publish_gaps``,
-# wary.sim.diagnostics.PUBLISH_GAP: half the controller's 50 ms budget). One of either is enough.
-STARVED_OVERRUNS = 1
-STARVED_GAPS = 1
-
-
-def starvation_evidence(before: dict | None, after: dict | None) -> str | None:
-    """What two ``PSM1/sim/status`` documents say about the simulator being starved between them.
-
-    A sentence naming the counters that moved, or None when neither did (or a document is
-    missing: no evidence is no evidence).
-    """
-    if not before or not after:
-        return None
-    overruns = after["overruns"] - before["overruns"]
-    gaps = after["publish_gaps"] - before["publish_gaps"]
-    if overruns < STARVED_OVERRUNS and gaps < STARVED_GAPS:
-        return None
-    return (f"sim/status overruns +{overruns}, measured_cp publish gaps over 25 ms +{gaps} "
-            f"(largest in the last second {after['publish_gap_ms_max']:.1f} ms) "
-            f"between wall_time {before['wall_time']:.1f} and {after['wall_time']:.1f} s")
 
 
 def stale_stop(end: dict) -> bool:
@@ -161,18 +137,17 @@ def raise_if_starved(end: dict, client, before: dict | None) -> None:
     evidence = starvation_evidence(before, after)
     if evidence is None:
         raise AssertionError(f"stopped on a stale arm state ({end['reason']}) without the simulator's evidence "
-                             f"of starvation: sim/status before {_counters(before)}, after {_counters(after)}")
-    message = f"{end['reason']}; the simulator was starved: {evidence}"
+                             f"of starvation: sim/status before {counters(before)}, after {counters(after)}")
+    load_stall(f"{end['reason']}; the simulator was starved: {evidence}")
+
+
+def load_stall(message: str) -> None:
+    """Raise :class:`LoadStall` with ``message`` (the stop and the simulator's evidence), shown also as a
+    :class:`StallEvidence` warning."""
     # pytest's capture takes the attempt's output with it when it is rerun; its warnings summary
     # keeps every attempt's warnings, so the evidence of each rerun is in the test output
-    warnings.warn(StallEvidence(f"LoadStall (rerun if the test is marked RERUN_ON_STALL): {message}"), stacklevel=2)
+    warnings.warn(StallEvidence(f"LoadStall (rerun if the test is marked RERUN_ON_STALL): {message}"), stacklevel=3)
     raise LoadStall(message)
-
-
-def _counters(doc: dict | None) -> str:
-    if not doc:
-        return "none"
-    return f"overruns {doc['overruns']}, publish_gaps {doc['publish_gaps']}, wall_time {doc['wall_time']:.1f} s"
 
 
 # Only for tests whose subject is not staleness, freshness, clock jumps or delays; a test marked
