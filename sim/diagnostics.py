@@ -8,6 +8,7 @@
      "physics_steps": 12345,
      "overruns": 0, "step_us_p50": 21.0, "step_us_p99": 48.2, "publish_us_p50": 80.1,
      "publish_us_p99": 150.3, "publish_hz": 499.8, "publish_gaps": 0, "publish_gap_ms_max": 2.3,
+     "servo_cp_late": 0, "servo_cp_delay_ms_max": 0.4,
      "contacts": {"cat_0": 0, ...}}
 
 ``received``, ``dropped`` and ``ignored`` count per input topic (:mod:`wary.sim.inbox`; the
@@ -17,6 +18,10 @@ the arm touched it. ``publish_gaps`` counts, since the start, the times two cons
 publishes were more than ``PUBLISH_GAP`` apart (the process was not scheduled, or its loop fell
 behind: the simulator's own evidence that it was starved, which the tests read before blaming a
 stale-state stop on the machine's load); ``publish_gap_ms_max`` is the largest gap in the last second.
+``servo_cp_late`` counts, since the start, the ``servo_cp`` commands delivered more than
+``LATE_COMMAND`` later than the best of their stream (:class:`wary.sim.inbox.DeliveryDelays`: a sending or a
+receiving thread not scheduled, the other half of that evidence); ``servo_cp_delay_ms_max`` is the
+largest such delay in the last second.
 """
 
 from __future__ import annotations
@@ -29,8 +34,6 @@ from wary.sim.arm import ArmBehaviour
 from wary.sim.inbox import Inbox
 
 PUBLISH_GAP = 0.025  # s: half the controller's 50 ms staleness budget, twelve joint periods at 500 Hz
-
-
 class Timings:
     """The last physics-step and publish durations (ns) and publish times (monotonic s)."""
 
@@ -95,5 +98,7 @@ def status_document(arm_name: str, arm: ArmBehaviour, inbox: Inbox, timings: Tim
         "publish_hz": round(timings.publish_hz(time.monotonic()), 2),
         "publish_gaps": timings.gaps,
         "publish_gap_ms_max": round(timings.max_gap_ms(time.monotonic()), 2),
+        "servo_cp_late": inbox.delays.late,
+        "servo_cp_delay_ms_max": round(inbox.delays.max_ms(time.time()), 2),
         "contacts": contacts,
     }

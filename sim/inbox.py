@@ -5,7 +5,8 @@ Zenoh callbacks only decode and queue: the latest ``servo_cp`` and ``move_cp`` w
 frame other than ``<arm>_base`` (or none) is dropped and counted, never raised; each drop is also
 logged (rate-limited) at WARNING. ``received`` counts every message that arrived, ``dropped`` the
 malformed ones, ``ignored`` the well-formed ones the arm refused (the loop counts those: not
-enabled, not homed, unknown command).
+enabled, not homed, unknown command). :class:`DeliveryDelays` measures how late each ``servo_cp``
+came (``servo_cp_late`` in ``sim/status``).
 """
 
 from __future__ import annotations
@@ -58,6 +59,44 @@ class Pending:
     move: tuple[np.ndarray, float] | None
 
 
+LATE_COMMAND = 0.010  # s: a servo_cp delivered this much later than the stream's best came late
+DELAY_WINDOW = 2.0  # s over which the stream's best delivery is taken
+
+
+class DeliveryDelays:
+    """How late each ``servo_cp`` reached the simulator, over the best of its stream.
+
+    ``lag = arrival - stamp`` (both wall clocks; their offset, the network's and the fastest
+    delivery cancel in the excess over the smallest lag of the last ``DELAY_WINDOW`` s). A command
+    that came more than ``LATE_COMMAND`` late is counted: the arm then shows the controller's
+    command late, and the controller, which cannot tell, sees a tracking error of ``speed * delay``.
+    """
+
+    def __init__(self) -> None:
+        self.late = 0  # commands delivered more than LATE_COMMAND after the best, since the start
+        self._best: collections.deque[tuple[float, float]] = collections.deque()  # (arrival, lag), lag increasing
+        self._recent: collections.deque[tuple[float, float]] = collections.deque(maxlen=2000)  # (arrival, excess)
+
+    def arrived(self, stamp: float, arrival: float) -> None:
+        """One command stamped ``stamp`` (sender's wall clock, s) that arrived at ``arrival`` (wall clock, s)."""
+        lag = arrival - stamp
+        best = self._best
+        while best and best[-1][1] >= lag:  # a monotonic deque: the window's minimum at its left
+            best.pop()
+        best.append((arrival, lag))
+        while best[0][0] < arrival - DELAY_WINDOW:
+            best.popleft()
+        excess = lag - best[0][1]
+        if excess > LATE_COMMAND:
+            self.late += 1
+        self._recent.append((arrival, excess))
+
+    def max_ms(self, now: float) -> float:
+        """The largest excess over the last second before ``now`` (wall clock, s), ms (0 with none)."""
+        recent = [e for t, e in self._recent if now - t <= 1.0]
+        return 1000.0 * max(recent) if recent else 0.0
+
+
 class Inbox:
     """Decoded commands and their counters.
 
@@ -79,6 +118,7 @@ class Inbox:
         self._servo: tuple[np.ndarray, float] | None = None
         self._move: tuple[np.ndarray, float] | None = None
         self._commands: collections.deque[str] = collections.deque()
+        self.delays = DeliveryDelays()  # servo_cp's, for sim/status
 
     def drop(self, topic: str, reason: str) -> None:
         """Count a malformed message on ``topic`` and log why (rate-limited)."""
@@ -86,6 +126,7 @@ class Inbox:
         self.warn.warn(topic, "dropped malformed %s on %s (%d so far): %s", topic, self._key(topic), n, reason)
 
     def _decode_pose(self, sample, topic: str) -> np.ndarray | None:
+        arrival = time.time()
         self.received.bump(topic)
         try:
             msg = codec.decode_pose_stamped(sample.payload.to_bytes())
@@ -101,6 +142,9 @@ class Inbox:
         if msg.frame_id not in ("", self.frame_id):
             self.drop(topic, f"frame_id {msg.frame_id!r}, expected {self.frame_id!r}")
             return None
+        if topic == keys.SERVO_CP and math.isfinite(msg.stamp):
+            with self._lock:
+                self.delays.arrived(msg.stamp, arrival)
         return np.array(msg.position)
 
     def on_servo_cp(self, sample) -> None:

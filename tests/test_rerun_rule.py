@@ -43,6 +43,9 @@ def test_evidence_is_an_overrun_or_a_publish_gap_between_the_two_documents():
     assert starvation_evidence(status(3, 7), status(3, 7, 12.0)) is None
     assert "overruns +1" in starvation_evidence(status(3, 7), status(4, 7, 12.0))
     assert "publish gaps over 25 ms +2" in starvation_evidence(status(3, 7), status(3, 9, 12.0))
+    late = {**status(3, 7, 12.0), "servo_cp_late": 4, "servo_cp_delay_ms_max": 31.0}
+    assert "servo_cp delivered over 10 ms late +4" in starvation_evidence({**status(3, 7), "servo_cp_late": 0}, late)
+    assert starvation_evidence({**status(3, 7), "servo_cp_late": 4}, late) is None  # none since the start
     # no document, no evidence
     assert starvation_evidence(None, status(9, 9)) is None
     assert starvation_evidence(status(), None) is None
