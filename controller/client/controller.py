@@ -17,10 +17,6 @@ import numpy as np
 from wary.controller.wire import codec, keys
 from wary.controller.wire.errors import DecodeError
 
-MOVE_START = 0.2  # s after a move_cp before an idle arm means the move is not under way
-MOVE_IDLE = 0.3  # s idle away from the target, after MOVE_START, before the move_cp is sent again
-MOVE_RESENDS = 3  # times move_to sends a cancelled move_cp again
-
 
 def wait_until(predicate: Callable[[], bool], timeout: float, period: float = 0.01) -> bool:
     """Poll ``predicate()`` every ``period`` s until it is true or ``timeout`` s pass."""
@@ -72,7 +68,6 @@ class ControllerClient:
         self.servo_arrivals: list[float] = []  # arrival times of servo_cp, while recording
         self.last_servo: float | None = None
         self.n_servo = 0
-        self.moves_resent = 0  # move_cp sent again by move_to after a cancelled move
         def k(a, topic):
             return keys.key(a, topic, namespace=namespace)
 
@@ -211,41 +206,17 @@ class ControllerClient:
         return wait_until(ready, timeout)
 
     def move_to(self, position, tolerance: float = 5e-4, timeout: float = 20.0) -> bool:
-        """``move_cp`` to ``position`` (3,) m and wait until the arm is there and no longer busy.
-
-        A ``servo_cp`` that reaches the arm after the ``move_cp`` cancels the move (on a dVRK as in
-        ``wary sim``): one a controller sent just before it stopped, delivered late on a loaded
-        computer, is enough. So when the arm stays idle away from the target (:data:`MOVE_IDLE` s,
-        once :data:`MOVE_START` s have passed for the move to show as busy), the ``move_cp`` is sent
-        again, at most :data:`MOVE_RESENDS` times; ``moves_resent`` counts those.
-        """
+        """``move_cp`` to ``position`` (3,) m and wait until the arm is there and no longer busy."""
         target = np.asarray(position, float)
-        end = time.monotonic() + timeout
+        self.move(target)
+        time.sleep(0.05)
 
         def there() -> bool:
             s = self.state
             return (self.pose is not None and float(np.linalg.norm(self.position() - target)) <= tolerance
                     and s is not None and not s.is_busy)
 
-        for attempt in range(MOVE_RESENDS + 1):
-            if attempt:
-                self.moves_resent += 1
-            self.move(target)
-            sent = time.monotonic()
-            idle_since = None
-            while time.monotonic() < end:
-                if there():
-                    return True
-                now = time.monotonic()
-                s = self.state
-                idle = s is not None and not s.is_busy and now - sent >= MOVE_START
-                idle_since = (idle_since or now) if idle else None
-                if idle_since is not None and now - idle_since >= MOVE_IDLE:
-                    break  # idle away from the target: the move was cancelled
-                time.sleep(0.01)
-            else:
-                return False
-        return wait_until(there, end - time.monotonic())
+        return wait_until(there, timeout)
 
     def close(self) -> None:
         for s in self._subs:

@@ -183,8 +183,7 @@ class Inbox:
             self.pose_seq += 1
             if self._pose is None or arrival - self._pose.arrival > self._gap:
                 self._steady_since = arrival
-            delay = self.filters[MEASURED_CP].last_excess  # this sample's, set by the check just before
-            self._pose = PoseSample(msg.position, msg.orientation, msg.stamp, arrival, self.pose_seq, delay)
+            self._pose = PoseSample(msg.position, msg.orientation, msg.stamp, arrival, self.pose_seq)
 
         if not self._filtered(MEASURED_CP, msg.stamp, arrival, store):
             self.wake.set()

@@ -12,18 +12,13 @@ import numpy as np
 from wary.controller.wire.codec import Detection
 from wary.controller.wire.detections import DetectionTable
 
-# s: the longest delivery delay a measurement is corrected for; a later one is judged by its arrival.
-# The staleness budget's size (50 ms, inbox.InboxOptions.late_after): a bad stamp moves no sample further
-MAX_DELIVERY_DELAY = 0.05
-
 
 @dataclass(frozen=True)
 class PoseSample:
     """A ``measured_cp``: position (3,) m and orientation (4,) xyzw in the base frame.
 
     ``stamp`` is the sender's clock (s); ``arrival`` the receiver's monotonic clock (s); ``seq``
-    counts valid samples; ``delay`` s: how much later than the stream's best this one was delivered
-    (the stamp filter's excess, :class:`~.freshness.StampFilter`; 0 when unknown).
+    counts valid samples.
     """
 
     position: np.ndarray
@@ -31,18 +26,6 @@ class PoseSample:
     stamp: float
     arrival: float
     seq: int
-    delay: float = 0.0
-
-    @property
-    def shown_at(self) -> float:
-        """When (receiver's monotonic clock, s) the arm was where this sample says, as its best-delivered
-        twin would have arrived: ``arrival - delay``, the delay capped at :data:`MAX_DELIVERY_DELAY`.
-
-        A sample held up on the way (the network, or a receiving thread not scheduled on a loaded
-        machine) shows the arm as it was when it was sent; judged by its arrival it would look
-        ``speed * delay`` behind the commands, a tracking error that the arm did not make.
-        """
-        return self.arrival - min(max(self.delay, 0.0), MAX_DELIVERY_DELAY)
 
 
 @dataclass(frozen=True)

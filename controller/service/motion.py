@@ -67,7 +67,9 @@ class Stream:
     """What lives while setpoints stream without a break: the estimator, the clamp, the last plan.
 
     ``s0`` (2d,) the plan's start state (m, m/s); ``U`` (H, d) m/s^2 and ``X`` (H+1, 2d) the plan;
-    ``t_plan`` s when it was solved, ``t_last`` s the last tick; ``z`` m a planar setpoint's height.
+    ``t_plan`` s when it was solved, ``t_last`` s the last tick; ``z`` m a planar setpoint's height;
+    ``over_since`` s: the arrival of the first measurement of the current run beyond the tracking-error
+    budget (None: the last one was within it).
     """
 
     estimator: StateEstimator
@@ -78,3 +80,4 @@ class Stream:
     t_plan: float
     t_last: float
     z: float
+    over_since: float | None = None

@@ -30,11 +30,11 @@
 0.3 s after the nominal's end (the motion's ``fade``, :mod:`wary.controller.problem.arrival`, the
 mechanism the model was learned with), so from then on the plan tracks the goal alone and an
 obstacle near the goal cannot hold the tool short of it. At rest for 0.3 s short of the goal all
-the same, after the fade (the arm did not follow), it stops with that reason; so does a tracking error (the
-measurement ``max_tracking_error`` from where the commands put it), a settle timeout, or an
-obstacle that moves or appears so that the goal is inside its keep-out (a goal there could only
-end in a protective stop). A malformed or doubtful ``scene/obstacles`` pauses the motion. Each
-outcome is a transition of the :class:`~.states.StateMachine`.
+the same, after the fade (the arm did not follow), it stops with that reason; so does a tracking
+error (the measurements ``max_tracking_error`` from where the commands put them for
+``TRACKING_ERROR_TIME``), a settle timeout, or an obstacle that moves or appears so that the goal
+is inside its keep-out (a goal there could only end in a protective stop). A malformed or doubtful
+``scene/obstacles`` pauses the motion. Each outcome is a transition of the :class:`~.states.StateMachine`.
 """
 
 from __future__ import annotations
@@ -59,6 +59,13 @@ from wary.controller.service.trajectory import reference_at, shift_actions, stat
 log = logging.getLogger("wary.service")
 
 MAX_GAP_PERIODS = 5  # a stream with no tick for longer than this many periods restarts from rest
+# s the measurements must stay beyond max_tracking_error before the motion stops. On a loaded computer a
+# receiving thread not scheduled for 40 ms hands over its backlog late: those few samples look speed x
+# delay behind the commands (5 mm at 120 mm/s) although the arm followed, and the next ones are on
+# time. A held or blocked arm stays behind: it is stopped 20 ms (ten 500 Hz samples) later, while it
+# is held where it is. Stamps cannot tell the two apart: a sender's clock stepped by less than the
+# jump threshold looks like a delay (inbox.StampFilter judges no age by stamps)
+TRACKING_ERROR_TIME = 0.02
 
 
 @dataclass(frozen=True)
@@ -175,7 +182,7 @@ class TickPipeline:
         elapsed = now - st.t_plan
         p_pred, v_now = state_at(st.s0, st.U, dt, elapsed)
         if fresh:
-            p_est = self._correct(st, p_pred, m, inp.pose.shown_at, dt_tick)  # a late delivery judged at its time
+            p_est = self._correct(st, p_pred, m, inp.pose.arrival, dt_tick)
             if p_est is None:
                 return None
         else:  # no new measurement since the last tick: the prediction alone
@@ -201,13 +208,18 @@ class TickPipeline:
 
     def _correct(self, st: Stream, p_pred: np.ndarray, m: np.ndarray, arrival: float,
                  dt_tick: float) -> np.ndarray | None:
-        """The predicted position (d,) m corrected by a new measurement ``m`` that shows the arm at ``arrival`` s
-        (:attr:`~.inputs.PoseSample.shown_at`); None after a tracking error stopped the motion."""
+        """The predicted position (d,) m corrected by a new measurement ``m`` that arrived at ``arrival`` s;
+        None after a tracking error stopped the motion."""
         if self.lag.measured(arrival, m) is not None and self.settings.adapt_lag:
             st.estimator.lag = self.lag_in_use
         p_est = st.estimator.estimate(p_pred, m, arrival, dt_tick)
         err = float(np.linalg.norm(st.estimator.innovation))
-        if err > self.settings.max_tracking_error:
+        if err <= self.settings.max_tracking_error:
+            st.over_since = None
+            return p_est
+        if st.over_since is None:
+            st.over_since = arrival
+        if arrival - st.over_since >= TRACKING_ERROR_TIME:
             expected = st.estimator.command_at(arrival - st.estimator.lag)
             self.machine.stop(f"tracking error: the arm is {1000 * err:.1f} mm from where the commands put it "
                               f"(measured {fmt_mm(m)}, commanded {fmt_mm(expected)})")

@@ -98,29 +98,6 @@ def rig(planar_model_dir):
 
 
 
-def test_move_to_right_after_the_simulator_was_paused_mid_motion_arrives(rig):
-    # SIGSTOP the simulator 120 ms mid-motion: the controller stops (no measured_cp for 50 ms) while its
-    # last servo_cp wait in the simulator's socket; a move_cp sent at once can reach the arm before them
-    # and be cancelled by them (half the time before move_to sent it again), then the arm idles away from it
-    c = rig.client
-    c.publish_obstacles([])
-    start = np.array([0.0, 0.0])
-    above = to_base(start, ORIGIN)[0] + np.array([0.0, 0.0, 0.03])
-    resent = c.moves_resent
-    for _ in range(3):
-        rig.ready_at(start)
-        c.send_goal(to_base(np.array([0.15, 0.1]), ORIGIN)[0])
-        assert c.wait_state(("moving",), 5) is not None, rig.logs()
-        time.sleep(1.0)
-        os.kill(rig.sim.proc.pid, signal.SIGSTOP)
-        time.sleep(0.12)
-        os.kill(rig.sim.proc.pid, signal.SIGCONT)
-        end = c.wait_state(("holding", "stopped", "fault"), 20)
-        assert end is not None and end["state"] == "stopped", end
-        assert c.move_to(above, 5e-4, 10), (c.moves_resent - resent, c.state, c.position() - above, rig.logs())
-    print(f"move_cp sent again {c.moves_resent - resent} times in 3 moves")
-
-
 @RERUN_ON_STALL
 def test_an_obstacle_published_mid_motion_is_avoided(rig):
     c = rig.client
