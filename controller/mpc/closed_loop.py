@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from wary.controller.base.kernel_arrays import kernel_array
 from wary.controller.mpc.ilqr import ilqr_solve
 from wary.controller.mpc.receding import RecedingHorizon, reference_window
 from wary.controller.mpc.sensitivity import plan_sensitivity
@@ -153,7 +154,7 @@ def _run_static(s0, ref_p, ref_v, ref_fade, n_steps, H, dt, acc, vel, lower, upp
 def _fade(ref_p: np.ndarray, dt: float, fade: np.ndarray | None) -> np.ndarray:
     if fade is None:
         return obstacle_fade(ref_p.shape[0], dt)
-    fade = np.ascontiguousarray(fade, float).reshape(-1)
+    fade = kernel_array(np.reshape(fade, -1))
     if fade.shape[0] < 1:
         raise ValueError("fade: expected at least one value")
     return fade
@@ -211,13 +212,13 @@ def run_static(
     if param_derivs is None:
         dQ, dW, dP = np.zeros((d, d, 0)), np.zeros((n_obs, 0)), np.zeros((n_obs, d, d, 0))
     else:
-        dQ, dW, dP = (np.ascontiguousarray(a, float) for a in param_derivs)
+        dQ, dW, dP = (kernel_array(a) for a in param_derivs)
     n_par = dQ.shape[2]
     X = np.zeros((n_steps + 1, 2 * d))
     U = np.zeros((n_steps, d))
     S = np.zeros((n_steps + 1, 2 * d, n_par))
     iters = np.zeros(n_steps, np.int64)
-    ref_p = np.ascontiguousarray(ref_p, float)
+    ref_p = kernel_array(ref_p)
     track = np.asarray(positions, float)
     track = track.reshape(n_obs, d)[None] if track.ndim < 3 else track
     prec = np.asarray(precision, float)
@@ -230,12 +231,12 @@ def run_static(
     if len(steps) > 1:
         raise ValueError(f"positions, precision, dP: expected one number of steps (or 1), got {sorted(steps)}")
     T = steps.pop() if steps else 1
-    track, prec, dP = (np.ascontiguousarray(np.broadcast_to(a, (T, *a.shape[1:]))) for a in (track, prec, dP))
+    track, prec, dP = (kernel_array(np.broadcast_to(a, (T, *a.shape[1:]))) for a in (track, prec, dP))
     done, code = _run_static(
-        np.asarray(s0, float), ref_p, np.ascontiguousarray(ref_v, float), _fade(ref_p, float(dt), fade),
+        kernel_array(s0), ref_p, kernel_array(ref_v), _fade(ref_p, float(dt), fade),
         int(n_steps), int(horizon), float(dt), limits.acc, limits.vel, limits.lower, limits.upper,
-        weights.Q, weights.Qv, weights.Ra, np.asarray(kind, np.int64), np.asarray(weight, float),
-        prec, np.asarray(margin, float), track, int(max_iter), float(tol),
+        weights.Q, weights.Qv, weights.Ra, kernel_array(kind, np.int64), kernel_array(weight),
+        prec, kernel_array(margin), track, int(max_iter), float(tol),
         param_derivs is not None, dQ, dW, dP, *_arrival_args(until, d, float(dt)), X, U, S, iters,
     )
     n = done + 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from wary.controller.base.kernel_arrays import kernel_array
 from wary.controller.mpc.ilqr import ilqr_solve
 from wary.controller.mpc.solution import Solution
 from wary.controller.problem.limits import Limits
@@ -44,9 +45,9 @@ class ILQRSolver:
         K = np.zeros((H, d, 2 * d))
         kff = np.zeros((H, d))
         cost, iters = ilqr_solve(
-            np.asarray(s0, float), np.ascontiguousarray(U0, float), self.dt,
+            kernel_array(s0), kernel_array(U0), self.dt,
             limits.acc, limits.vel, limits.lower, limits.upper,
-            np.ascontiguousarray(ref_p, float), np.ascontiguousarray(ref_v, float),
+            kernel_array(ref_p), kernel_array(ref_v),
             weights.Q, weights.Qv, weights.Ra,
             obstacles.kind, obstacles.weight, obstacles.precision, obstacles.margin,
             obstacles.anchors, obstacles.quad_g, obstacles.quad_H, obstacles.fade,

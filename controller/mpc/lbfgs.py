@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from scipy.optimize import minimize
+from wary.controller.base.kernel_arrays import kernel_array
 from wary.controller.mpc.ilqr import STAGE_WORK, rollout, stage_cost
 from wary.controller.mpc.solution import Solution
 from wary.controller.problem.limits import Limits
@@ -110,9 +111,9 @@ class LBFGSSolver:
     ) -> Solution:
         H = self.horizon
         d = limits.dim
-        s0 = np.asarray(s0, float)
-        ref_p = np.ascontiguousarray(ref_p, float)
-        ref_v = np.ascontiguousarray(ref_v, float)
+        s0 = kernel_array(s0)
+        ref_p = kernel_array(ref_p)
+        ref_v = kernel_array(ref_v)
         args = (s0, self.dt, limits.vel, limits.lower, limits.upper, self.penalty, ref_p, ref_v,
                 weights.Q, weights.Qv, weights.Ra, obstacles.kind, obstacles.weight,
                 obstacles.precision, obstacles.margin, obstacles.anchors, obstacles.quad_g,

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from wary.controller.base.checks import check_array
+from wary.controller.base.kernel_arrays import kernel_array
 
 
 @dataclass
@@ -44,6 +45,9 @@ class ObstacleSet:
             self.fade = np.ones(steps)
         else:
             self.fade = check_array("fade", self.fade, (steps,))
+        self.kind = kernel_array(self.kind, np.int64)
+        for name in ("weight", "precision", "margin", "anchors", "quad_g", "quad_H", "fade"):
+            setattr(self, name, kernel_array(getattr(self, name)))
 
     def faded(self, fade: np.ndarray) -> ObstacleSet:
         """The same terms weighted by ``fade`` (H+1,) at each horizon step (the arrays are shared, not copied)."""
@@ -69,5 +73,5 @@ class ObstacleSet:
             np.asarray(weight, float),
             np.asarray(precision, float),
             np.asarray(margin, float),
-            np.ascontiguousarray(np.broadcast_to(positions, (steps, *positions.shape))),
+            np.broadcast_to(positions, (steps, *positions.shape)),
         )

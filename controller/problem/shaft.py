@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from wary.controller.base.checks import check_array
+from wary.controller.base.kernel_arrays import kernel_array
 from wary.controller.problem.reward import (
     KIND_MASK,
     KIND_QUADRATIC,
@@ -149,7 +150,7 @@ def shaft_terms(obstacles, h: int, x: np.ndarray, parts: int = PARTS_HESSIANS):
     for o in range(obstacles.kind.shape[0]):
         val += shaft_term_parts(obstacles.kind, obstacles.weight, obstacles.precision, obstacles.margin,
                                 obstacles.quad_g, obstacles.quad_H, o, int(h), x,
-                                np.ascontiguousarray(obstacles.anchors[h, o]), int(parts), g, He, Hp, work)
+                                kernel_array(obstacles.anchors[h, o]), int(parts), g, He, Hp, work)
     return float(val), g, He, Hp
 
 

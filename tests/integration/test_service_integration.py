@@ -196,7 +196,7 @@ def test_killing_the_simulator_stops_streaming_within_100_ms_and_a_restart_works
     assert c.wait_state(("moving",), 5) is not None
     time.sleep(0.4)
     n_servo = c.n_servo
-    assert wait_until(lambda: c.n_servo > n_servo + 50, 2), "the controller is not streaming"
+    assert wait_until(lambda: c.n_servo > n_servo + 50, 2), ("the controller is not streaming", c.status, rig.logs())
     t_kill = time.monotonic()
     os.killpg(rig.sim.proc.pid, signal.SIGKILL)
     rig.sim.proc.wait(5)
