@@ -13,6 +13,11 @@ Everything here avoids allocating inside loops: per-solve time is dominated by i
 arithmetic on 3x3 and 6x6 blocks. Note on numba's on-disk cache: it is keyed on each function's
 own source file, so after editing :mod:`wary.controller.problem.reward` during development, delete the
 ``*.nbi``/``*.nbc`` files (``make clean-cache``).
+
+Constant arguments between kernels go as ``np.int64(...)`` and ``np.bool_(...)``: a bare constant
+is typed as its literal value, and numba compiles the callee, and all it calls, once per value (the
+stage cost three times, once per ``parts``), which made the first solve's compile far longer for a
+branch the running code takes in a nanosecond.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ def action_bounds(p, v, acc, vel, lower, upper, dt, lb, ub):
     dt: step, s. lb, ub: (d,) outputs, m/s^2.
     """
     jac = np.empty((0, 2))
-    action_bounds_jac(p, v, acc, vel, lower, upper, dt, lb, ub, False, jac, jac)
+    action_bounds_jac(p, v, acc, vel, lower, upper, dt, lb, ub, np.bool_(False), jac, jac)
 
 
 @njit(cache=True)
@@ -277,7 +282,7 @@ def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
     for h in range(H):
         s = X_out[h]
         # without derivatives: work_m[0] stands in for the Jacobian outputs, which are not touched
-        action_bounds_jac(s[:d], s[d:], acc, vel, lower, upper, dt, lb, ub, False, work_m[0], work_m[0])
+        action_bounds_jac(s[:d], s[d:], acc, vel, lower, upper, dt, lb, ub, np.bool_(False), work_m[0], work_m[0])
         for i in range(d):
             ai = Uref[h, i]
             if use_feedback:
@@ -291,7 +296,7 @@ def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
                 J += U_out[h, i] * Ra[i, j] * U_out[h, j]
         step_state(s, U_out[h], dt, X_out[h + 1])
         J += stage_cost(X_out[h + 1], h + 1, ref_p, ref_v, Q, Qv, kind, weight, prec, margin,
-                        anchors, qg, qH, fade, PARTS_VALUE, lb, work_m[0], wv, work_m)
+                        anchors, qg, qH, fade, np.int64(PARTS_VALUE), lb, work_m[0], wv, work_m)
     return J
 
 
@@ -347,7 +352,7 @@ def box_qp(Huu, g, lo, hi, x, free, Hf, rhs):
                         Hf[a, b] = Huu[i, j]
                         b += 1
                 a += 1
-        if not chol_solve_inplace(Hf, n_free, rhs, 1):
+        if not chol_solve_inplace(Hf, n_free, rhs, np.int64(1)):
             return False
         # Newton step on the free set, projected; a few halvings keep the objective decreasing.
         f0 = 0.0
@@ -549,13 +554,13 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     no_extra = np.zeros((d, 0))
     wv = work[2:]
     stage_cost(X[H], H, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-               PARTS_HESSIANS, Vx, Vxx, wv, work_m)
+               np.int64(PARTS_HESSIANS), Vx, Vxx, wv, work_m)
     dV1 = 0.0
     dV2 = 0.0
     for h in range(H - 1, -1, -1):
         if h > 0:
             stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-                       PARTS_HESSIANS, lx, lxx, wv, work_m)
+                       np.int64(PARTS_HESSIANS), lx, lxx, wv, work_m)
         else:
             lx[:] = 0.0
             lxx[:, :] = 0.0
@@ -566,7 +571,7 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
             for j in range(d):
                 Qu[i] += 2.0 * Ra[i, j] * U[h, j]
         q_blocks(lxx, Vxx, Ra, dt, mu, VA, Qxx, Qux, Quu)
-        action_bounds_jac(X[h, :d], X[h, d:], acc, vel, lower, upper, dt, lb, ub, True, jlb, jub)
+        action_bounds_jac(X[h, :d], X[h, d:], acc, vel, lower, upper, dt, lb, ub, np.bool_(True), jlb, jub)
         for i in range(d):
             dlo[i] = lb[i] - U[h, i]
             dhi[i] = ub[i] - U[h, i]
@@ -613,7 +618,7 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     work_m = np.zeros((STAGE_WORK, d, d))
     X[:, :] = 0.0
     J = rollout(s0, K, kff, X, U0, 0.0, dt, acc, vel, lower, upper, ref_p, ref_v,
-                Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, X, U, False, work, work_m)
+                Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, X, U, np.bool_(False), work, work_m)
     mu = 0.0
     failures = 0
     it = 0
@@ -631,7 +636,7 @@ def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
         Jn = J
         for _ls in range(8):
             Jn = rollout(s0, K, kff, X, U, alpha, dt, acc, vel, lower, upper, ref_p, ref_v,
-                         Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, Xn, Un, True,
+                         Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade, Xn, Un, np.bool_(True),
                          work, work_m)
             expected = -(alpha * dV1 + alpha * alpha * dV2)
             if Jn < J and (J - Jn) >= 1e-4 * expected:

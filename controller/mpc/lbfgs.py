@@ -49,7 +49,7 @@ def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, 
     for h in range(H, 0, -1):
         # the gradient alone: L-BFGS never sees a Hessian
         J += stage_cost(X[h], h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
-                        PARTS_GRADIENT, lx, wm[0], wv, wm)
+                        np.int64(PARTS_GRADIENT), lx, wm[0], wv, wm)
         for i in range(d):
             p = X[h, i]
             v = X[h, d + i]

@@ -169,7 +169,7 @@ def plan_sensitivity(X, U, dt, acc, vel, lower, upper, ref_p, Q, Qv, Ra, kind, w
         at_times(Vxt, dt, Qxt)
         Qxt += lxt
         bt_times(Vxt, dt, Qut)
-        action_bounds_jac(X[h, :d], X[h, d:], acc, vel, lower, upper, dt, lb, ub, True, jlb, jub)
+        action_bounds_jac(X[h, :d], X[h, d:], acc, vel, lower, upper, dt, lb, ub, np.bool_(True), jlb, jub)
         # Active components follow their bound: du_i = G_i ds (G from the bound's derivative).
         nf = 0
         Kh[:, :] = 0.0
