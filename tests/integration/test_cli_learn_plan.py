@@ -19,6 +19,9 @@ def wary(*args, cwd=None):
                           cwd=cwd, timeout=300)
 
 
+@pytest.mark.slow  # 7-12 s (a whole learn in its own process): make test-all; wary learn
+# through its main() with the demonstrations' own classes is tests/test_learn_classes.py, the CLI as a process the
+# tests beside it
 def test_learn_writes_a_model_any_class_name(tmp_path):
     demos = tmp_path / "demos"
     demos.mkdir()
