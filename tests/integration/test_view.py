@@ -23,6 +23,7 @@ from wary.controller.client.processes import WaryProcess, free_tcp_port, loopbac
 from wary.controller.formats.plane import to_base
 from wary.controller.formats.scene import load_scene
 from wary.controller.model.files import read_model
+from wary.controller.service.settings import ServiceSettings
 from wary.controller.tasks.demo import APPROACH_HEIGHT, DEMO_PLANE_ORIGIN
 from wary.controller.view.mcap_file import partial_path
 from wary.controller.wire import codec, keys
@@ -200,6 +201,9 @@ def test_the_view_advertises_four_topics_and_a_subscription_gets_obstacles_plan_
     assert (tf.parent_frame_id, tf.child_frame_id) == ("PSM1_base", "tool")
 
 
+TRACKING = ServiceSettings().max_tracking_error  # m, as the controller of these tests runs
+
+
 def test_controller_plan_decodes_in_the_arm_frame_with_h_plus_1_points_from_the_setpoint(run):
     plans = [(t, codec.decode_path(p)) for t, p in run["recorder"].plans]
     servo = {}
@@ -217,7 +221,11 @@ def test_controller_plan_decodes_in_the_arm_frame_with_h_plus_1_points_from_the_
         if setpoint is not None:
             matched += 1
             assert np.linalg.norm(plan.positions[0] - setpoint) < 1e-3
-            assert np.linalg.norm(plan.positions[1] - setpoint) <= vmax * dt + 2e-3  # the horizon follows on
+            # the horizon follows on: the solve starts from the estimate, which the tracking check keeps
+            # within max_tracking_error of the commands (a starved simulator's arm lags by that much)
+            assert np.linalg.norm(plan.positions[1] - setpoint) <= vmax * dt + TRACKING + 1e-3
+            steps = np.linalg.norm(np.diff(plan.positions[1:], axis=0), axis=1)
+            assert np.all(steps <= np.linalg.norm(settings.limits.vel) * dt + 5e-4), steps  # within the speed limit
     assert matched >= 0.9 * len(plans), (matched, len(plans))
     gaps = np.diff([p.stamp for _, p in plans])
     assert np.median(gaps) == pytest.approx(0.05, rel=0.1)  # 20 Hz while moving
