@@ -34,6 +34,8 @@ from wary.sim.arm import ArmBehaviour
 from wary.sim.inbox import Inbox
 
 PUBLISH_GAP = 0.025  # s: half the controller's 50 ms staleness budget, twelve joint periods at 500 Hz
+
+
 class Timings:
     """The last physics-step and publish durations (ns) and publish times (monotonic s)."""
 

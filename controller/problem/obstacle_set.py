@@ -45,9 +45,6 @@ class ObstacleSet:
             self.fade = np.ones(steps)
         else:
             self.fade = check_array("fade", self.fade, (steps,))
-        self.kind = kernel_array(self.kind, np.int64)
-        for name in ("weight", "precision", "margin", "anchors", "quad_g", "quad_H", "fade"):
-            setattr(self, name, kernel_array(getattr(self, name)))
 
     def faded(self, fade: np.ndarray) -> ObstacleSet:
         """The same terms weighted by ``fade`` (H+1,) at each horizon step (the arrays are shared, not copied)."""
@@ -69,9 +66,9 @@ class ObstacleSet:
         """Point-feature obstacles whose anchors are their positions (n, d) at every step."""
         positions = np.asarray(positions, float)
         return cls(
-            np.asarray(kind, np.int64),
-            np.asarray(weight, float),
-            np.asarray(precision, float),
-            np.asarray(margin, float),
-            np.broadcast_to(positions, (steps, *positions.shape)),
+            kernel_array(kind, np.int64),
+            kernel_array(weight),
+            kernel_array(precision),
+            kernel_array(margin),
+            kernel_array(np.broadcast_to(positions, (steps, *positions.shape))),
         )
