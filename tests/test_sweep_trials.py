@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from wary.controller.formats.demonstrations import load_demo_dir
+from wary.controller.tasks.sweep.passes import segment_distance_2d
 from wary.controller.tasks.sweep.trials import (
     ObjectPlacement,
     demonstrated_places,
@@ -13,7 +14,6 @@ from wary.controller.tasks.sweep.trials import (
     sample_placements,
     sample_spread,
     score,
-    segment_distance_2d,
     summarise,
 )
 

@@ -36,11 +36,12 @@ Positions are plane coordinates (m) unless named ``_base``; times s.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from wary.controller.tasks.sweep.passes import BEHIND, VASE_CLEARANCE, segment_distance_2d
+from wary.controller.tasks.sweep.passes import BEHIND, VASE_CLEARANCE
 from wary.controller.tasks.sweep.scene import CRUMB, VASE
 
 #: Where unused crumbs are put aside, plane coordinates (m): behind the start and off to the sides,
@@ -140,26 +141,45 @@ def sample_spread(rng: np.random.Generator, objects: Sequence[tuple[str, str]],
     gap = crumb_size * (1.0 + np.sqrt(2.0))
 
     lo, hi = (np.asarray(v, float) for v in region)
+    span = hi - lo
+    sx, sy = float(start[0]), float(start[1])
+    gx, gy = float(goal[0]), float(goal[1])
 
-    def run_up_point(q: np.ndarray) -> np.ndarray:
-        away = q - goal
-        return q + run_up * away / max(float(np.linalg.norm(away)), 1e-12)
+    def draw() -> np.ndarray:
+        # the same numbers as rng.uniform(lo, hi) at a sixth of its cost (the draws are most of the time)
+        return lo + span * rng.random(2)
 
-    def clear(p: np.ndarray, used: list[np.ndarray]) -> bool:
-        return (np.linalg.norm(p - start) >= start_clearance and all(np.linalg.norm(p - q) >= min_gap for q in used)
-                and all(segment_distance_2d(p, q, goal) >= line_clearance for q in used)
-                and all(np.linalg.norm(p - run_up_point(q)) >= run_up_clearance for q in used))
+    def lines_of(q: np.ndarray) -> tuple[float, ...]:
+        """A crumb's centre, its segment to the goal and its run-up point as floats, for ``clear``."""
+        qx, qy = float(q[0]), float(q[1])
+        dx, dy = gx - qx, gy - qy
+        dd = dx * dx + dy * dy
+        far = max(math.sqrt(dd), 1e-12)
+        return qx, qy, dx, dy, dd, qx - run_up * dx / far, qy - run_up * dy / far
+
+    def clear(p: np.ndarray, used: list[tuple[float, ...]]) -> bool:
+        px, py = float(p[0]), float(p[1])
+        if math.hypot(px - sx, py - sy) < start_clearance:
+            return False
+        for qx, qy, dx, dy, dd, rx, ry in used:
+            if math.hypot(px - qx, py - qy) < min_gap or math.hypot(px - rx, py - ry) < run_up_clearance:
+                return False
+            u = 0.0 if dd == 0.0 else min(max(((px - qx) * dx + (py - qy) * dy) / dd, 0.0), 1.0)
+            if math.hypot(px - (qx + u * dx), py - (qy + u * dy)) < line_clearance:  # segment_distance_2d
+                return False
+        return True
 
     for _ in range(max_draws):
-        used = [rng.uniform(lo, hi) for _ in range(n)]
+        used = [draw() for _ in range(n)]
         if any(np.linalg.norm(p - start) < start_clearance for p in used):
             continue
         if any(np.linalg.norm(used[a] - used[b]) < gap for a in range(n) for b in range(a)):
             continue
+        lines = [lines_of(q) for q in used]
         rest: list[np.ndarray] = []
         for _ in range(VASE_TRIES):
-            rest = [rng.uniform(lo, hi) for _ in others]
-            if all(clear(p, used) for p in rest) and all(
+            rest = [draw() for _ in others]
+            if all(clear(p, lines) for p in rest) and all(
                     np.linalg.norm(rest[a] - rest[b]) >= min_gap for a in range(len(rest)) for b in range(a)):
                 break
         else:
