@@ -25,6 +25,11 @@ from wary.controller.planning.plan import ARRIVED, REJECTED, catalogue_for, plan
 from wary.controller.problem.arrival import GOAL_TOLERANCE
 from wary.sim.random_scenes import RESPONSES, random_cases, training_demonstrations
 
+# 46-57 s (its own model learned, 80 plans): make test-all; in make test every goal clear of a keep-out is
+# reached in tests/test_arrival.py and tests/test_examples.py, a goal inside a keep-out or a reach in
+# tests/test_service_control.py
+pytestmark = pytest.mark.slow
+
 SCENES = 40
 NEAR_GOAL = 0.2  # as bench/random_scenes.py
 

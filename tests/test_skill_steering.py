@@ -97,6 +97,7 @@ def synthetic_demos(dmp, gamma, beta, n=3, seed=0):
     return demos
 
 
+@pytest.mark.slow  # 11-14 s: make test-all; test_grid_tune_separates_classes below tunes a grid in make test
 def test_grid_tune_finds_the_generating_parameters(dmp2):
     demos = synthetic_demos(dmp2, 200.0, 2.0)
     classes = ["cat"] * len(demos)
@@ -115,6 +116,7 @@ def test_grid_tune_separates_classes(dmp2):
     assert tuned == {"cat": SteeringParams(500.0, 2.0), "chair": SteeringParams(50.0, 2.0)}
 
 
+@pytest.mark.slow  # 14-16 s: make test-all; the baseline grid-tuned on mixed scenes is tests/test_examples.py
 def test_grid_tune_in_a_mixed_scene_is_coordinatewise_optimal(dmp2):
     _, x = straight(2)
     obs = np.array([[0.03, 0.002], [0.07, -0.002]])

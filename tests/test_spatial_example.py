@@ -76,6 +76,9 @@ def test_heldout_scenes_cover_the_cases():
     assert HELDOUT == ["cat", "cat_vase", "new_goal", "vase"]
 
 
+@pytest.mark.slow  # with the next: 48-53 s planning the held-out 3-D scenes and the baseline: make test-all; in
+# make test the 3-D model learned (above), the held-out cat scene through the processes
+# (tests/integration/test_spatial_run.py) and 3-D avoidance in the control step (tests/test_service_spatial.py)
 @pytest.mark.parametrize("name", HELDOUT)
 def test_heldout_3d_scene(results, name):
     ours, theirs, planned, demonstrated, goal_error, ours_intended, theirs_intended = results[name]
@@ -89,6 +92,7 @@ def test_heldout_3d_scene(results, name):
           f"{np.round(1000 * demonstrated, 1)} mm, goal error {1000 * goal_error:.3f} mm")
 
 
+@pytest.mark.slow
 def test_heldout_3d_scenes_together_beat_the_steering_baseline_threefold(results):
     ours = sum(r[0] for r in results.values())
     theirs = sum(r[1] for r in results.values())

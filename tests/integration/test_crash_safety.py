@@ -204,6 +204,7 @@ def assert_demos_intact(directory: Path, old: dict[str, bytes]) -> str:
     return "absent"
 
 
+@pytest.mark.slow  # 14-16 s: make test-all; the atomic writer wary record uses is tests/test_atomic.py
 def test_record_killed_at_every_write_step_and_at_random_moments(sim, demo_dir):
     old = {p.name: p.read_bytes() for p in demo_dir.iterdir()}
     t0 = time.monotonic()

@@ -134,6 +134,7 @@ def test_the_controller_identity_drives_the_arm_to_an_operators_goal(setup):
         setup["procs"].remove(ctl)
 
 
+@pytest.mark.slow  # 10 s: make test-all; an unknown identity gets nothing in test_deploy_security.py
 def test_the_controller_service_with_another_certificate_gets_nothing_through(setup):
     here = to_base(np.array([0.0, 0.0]), ORIGIN)[0]
     move_to(setup, here)

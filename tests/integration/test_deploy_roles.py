@@ -65,7 +65,9 @@ def connects(pki, name: str, endpoint: str, **inserts) -> bool:
     return True
 
 
-@pytest.mark.parametrize("stolen", ["operator", "controller", "sim"])
+# each stolen certificate 3-4 s: the simulator's in make test, the other two in make test-all (the same client code)
+@pytest.mark.parametrize("stolen", [pytest.param("operator", marks=pytest.mark.slow),
+                                    pytest.param("controller", marks=pytest.mark.slow), "sim"])
 def test_a_router_with_a_client_certificate_is_refused_by_every_shipped_client(pki, stolen):
     router, port = rogue_router(pki, stolen)
     try:

@@ -264,6 +264,7 @@ def test_the_mcap_log_has_every_topic_in_time_order_and_the_plans_of_the_wire(ru
     assert compared >= 10
 
 
+@pytest.mark.slow  # 9 s: make test-all; the partial log, renamed when done, never overwritten: test_view_parts.py
 def test_a_killed_view_leaves_a_readable_partial_log_and_a_restart_refuses_to_overwrite_it(run, tmp_path):
     from mcap.records import Message
     from mcap.stream_reader import StreamReader
