@@ -153,20 +153,76 @@ def _rz(theta: float) -> np.ndarray:
 _RX_MINUS_PI2 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
 
+def _mul3(a: tuple, b: tuple) -> tuple:
+    """The product of two 3x3 matrices given as row tuples (at the publish rate numpy's call overhead is most
+    of the time of a 3x3 product)."""
+    (a0, a1, a2), (a3, a4, a5), (a6, a7, a8) = a
+    (b0, b1, b2), (b3, b4, b5), (b6, b7, b8) = b
+    return ((a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8),
+            (a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8),
+            (a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8))
+
+
+def _rz_rows(theta: float) -> tuple:
+    c, s = math.cos(theta), math.sin(theta)
+    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+
+
+def _rows(m: np.ndarray) -> tuple:
+    return tuple(tuple(float(v) for v in row) for row in m)
+
+
+_R03_ZERO_ROWS = _rows(_R03_ZERO)
+_RX_MINUS_PI2_ROWS = _rows(_RX_MINUS_PI2)
+_TOOLTIP_ROWS = _rows(TOOLTIP_ROTATION)
+
+
+def tip_pose_rows(q) -> tuple[tuple[float, float, float], tuple]:
+    """Tool-tip position (x, y, z) m and rotation (3 row tuples) in ``PSM1_base`` for joints ``q`` (6,), in
+    floats: :func:`forward_kinematics` without numpy (the simulator computes two at 500 Hz)."""
+    q0, q1, q2, q3, q4, q5 = (float(v) for v in q)
+    cy, sy = math.cos(q0), math.sin(q0)
+    cp, sp = math.cos(q1), math.sin(q1)
+    ry = ((cy, 0.0, -sy), (0.0, 1.0, 0.0), (sy, 0.0, cy))  # Ry(-yaw)
+    rx = ((1.0, 0.0, 0.0), (0.0, cp, sp), (0.0, -sp, cp))  # Rx(-pitch)
+    r3 = _mul3(_mul3(ry, rx), _R03_ZERO_ROWS)
+    r5 = _mul3(_mul3(_mul3(r3, _rz_rows(q3)), _RX_MINUS_PI2_ROWS), _rz_rows(q4 - _PI2))
+    rot = _mul3(_mul3(_mul3(r5, _RX_MINUS_PI2_ROWS), _rz_rows(q5 - _PI2)), _TOOLTIP_ROWS)
+    depth = q2 - SHAFT_END_BEHIND
+    # frames 4 and 5 share the shaft end; the tip is WRIST_LENGTH along frame 5's x from there
+    pos = tuple(depth * r3[i][2] + WRIST_LENGTH * r5[i][0] for i in range(3))
+    return pos, rot
+
+
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
     """Tool-tip pose (4, 4) in ``PSM1_base`` for joints ``q`` (6,).
 
     The same result as ``forward_frames(q)[6]``, computed from the shaft's closed form with
-    3x3 products (several times faster; used at the publish rate).
+    3x3 products in floats (:func:`tip_pose_rows`; several times faster, used at the publish rate).
     """
-    q = _check_q(q)
-    r3 = shaft_rotation(q[0], q[1])
-    r5 = r3 @ _rz(q[3]) @ _RX_MINUS_PI2 @ _rz(q[4] - _PI2)
-    out = np.eye(4)
-    # frames 4 and 5 share the shaft end; the tip is WRIST_LENGTH along frame 5's x from there
-    out[:3, 3] = (q[2] - SHAFT_END_BEHIND) * r3[:, 2] + WRIST_LENGTH * r5[:, 0]
-    out[:3, :3] = r5 @ _RX_MINUS_PI2 @ _rz(q[5] - _PI2) @ TOOLTIP_ROTATION
-    return out
+    pos, rot = tip_pose_rows(_check_q(q))
+    return np.array([[*rot[0], pos[0]], [*rot[1], pos[1]], [*rot[2], pos[2]], [0.0, 0.0, 0.0, 1.0]])
+
+
+def rotation_rows_to_quaternion(r: tuple) -> tuple[float, float, float, float]:
+    """:func:`rotation_to_quaternion` of a rotation given as 3 row tuples, in floats ``(x, y, z, w)``."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    tr = r00 + r11 + r22
+    if tr > 0.0:
+        s = math.sqrt(tr + 1.0) * 2.0
+        q = ((r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s, 0.25 * s)
+    elif r00 > r11 and r00 > r22:
+        s = math.sqrt(1.0 + r00 - r11 - r22) * 2.0
+        q = (0.25 * s, (r01 + r10) / s, (r02 + r20) / s, (r21 - r12) / s)
+    elif r11 > r22:
+        s = math.sqrt(1.0 + r11 - r00 - r22) * 2.0
+        q = ((r01 + r10) / s, 0.25 * s, (r12 + r21) / s, (r02 - r20) / s)
+    else:
+        s = math.sqrt(1.0 + r22 - r00 - r11) * 2.0
+        q = ((r02 + r20) / s, (r12 + r21) / s, 0.25 * s, (r10 - r01) / s)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    sign = -1.0 if q[3] < 0 else 1.0
+    return (sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n)
 
 
 def tip_position(q: np.ndarray) -> np.ndarray:

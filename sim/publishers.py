@@ -49,9 +49,9 @@ class Publishers:
             raise
 
     def _pose(self, q: np.ndarray, stamp: float) -> bytes:
-        t = kin.forward_kinematics(q)
+        pos, rot = kin.tip_pose_rows(q)
         return codec.encode_pose_stamped(
-            codec.PoseStamped(t[:3, 3], kin.rotation_to_quaternion(t[:3, :3]), stamp, self.frame_id)
+            codec.PoseStamped(pos, kin.rotation_rows_to_quaternion(rot), stamp, self.frame_id)
         )
 
     def joints(self, q: np.ndarray, qd: np.ndarray, q_set: np.ndarray) -> None:

@@ -57,6 +57,25 @@ def test_fast_forward_kinematics_equals_the_dh_chain():
         np.testing.assert_allclose(kin.forward_kinematics(q), kin.forward_frames(q)[6], atol=1e-12)
 
 
+def test_the_float_quaternion_equals_the_array_one_in_every_branch():
+    from scipy.spatial.transform import Rotation
+
+    rots = Rotation.random(400, random_state=3).as_matrix()
+    rots = np.concatenate([rots, [np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]])
+    branches = set()
+    for r in rots:
+        rows = tuple(tuple(row) for row in r)
+        want = kin.rotation_to_quaternion(r)
+        np.testing.assert_allclose(kin.rotation_rows_to_quaternion(rows), want, atol=1e-15)
+        tr = np.trace(r)
+        branches.add(0 if tr > 0 else 1 if r[0, 0] > max(r[1, 1], r[2, 2]) else 2 if r[1, 1] > r[2, 2] else 3)
+    assert branches == {0, 1, 2, 3}
+    q = random_joints(np.random.default_rng(6), 1)[0]
+    pos, rot = kin.tip_pose_rows(q)
+    np.testing.assert_allclose(pos, kin.forward_frames(q)[6][:3, 3], atol=1e-12)
+    np.testing.assert_allclose(rot, kin.forward_frames(q)[6][:3, :3], atol=1e-12)
+
+
 def test_dh_transform_matches_composition():
     def rx(a):
         c, s = np.cos(a), np.sin(a)

@@ -103,6 +103,70 @@ def test_bad_payloads_raise_decode_error():
 
 
 
+def rosbags_pose_bytes(m: codec.PoseStamped) -> bytes:
+    """``m`` serialised by rosbags' own CDR writer (what the struct encoder replaced)."""
+    store = codec.typestore()
+    ros = store.types[codec.POSE_STAMPED](header=codec._header(m.stamp, m.frame_id),
+                                          pose=codec._pose(m.position, m.orientation))
+    return bytes(store.serialize_cdr(ros, codec.POSE_STAMPED, little_endian=True))
+
+
+@given(position=st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=3, max_size=3),
+       orientation=st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=4, max_size=4),
+       stamp=st.floats(-1e10, 1e10), frame=st.text(max_size=40))
+def test_the_pose_encoder_writes_what_rosbags_writes(position, orientation, stamp, frame):
+    m = codec.PoseStamped(position, orientation, stamp, frame)
+    data = codec.encode_pose_stamped(m)
+    assert data == rosbags_pose_bytes(m)
+    if np.all(np.isfinite(position)) and np.all(np.isfinite(orientation)):
+        back = codec.decode_pose_stamped(data)
+        assert back.frame_id == frame and np.array_equal(back.position, m.position)
+
+
+def same_pose(a: codec.PoseStamped, b: codec.PoseStamped) -> bool:
+    return (a.frame_id == b.frame_id and a.stamp == b.stamp and np.array_equal(a.position, b.position)
+            and np.array_equal(a.orientation, b.orientation))
+
+
+@pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "abcd", "abcde", "abcdef", "abcdefg", "PSM1_base", "é_base"])
+def test_the_fast_pose_reader_reads_every_padding(frame):
+    m = codec.PoseStamped([0.1, -0.2, 0.3], [0.0, 0.0, 0.6, 0.8], 1.7e9 + 0.25, frame)
+    raw = codec.encode_pose_stamped(m)
+    fast = codec._pose_stamped_fast(raw)
+    assert fast is not None and same_pose(fast, m) and same_pose(fast, codec._pose_stamped_general(raw))
+    bad = bytearray(raw)
+    bad[8:12] = struct.pack("<I", 1_000_000_000)  # nanosec
+    assert codec._pose_stamped_fast(bytes(bad)) is None
+    with pytest.raises(DecodeError, match="nanosec"):
+        codec.decode_pose_stamped(bytes(bad))
+    bad = bytearray(raw)
+    bad[-8:] = struct.pack("<d", float("inf"))
+    assert codec._pose_stamped_fast(bytes(bad)) is None
+    with pytest.raises(DecodeError, match="orientation holds NaN or infinity"):
+        codec.decode_pose_stamped(bytes(bad))
+
+
+@given(frame=st.text(max_size=12), data=st.data())
+def test_the_fast_pose_reader_answers_as_rosbags_does(frame, data):
+    """Mutated messages: whatever the struct reader accepts, rosbags reads the same; what it passes on, the
+    general path decides (a pose or a DecodeError)."""
+    raw = bytearray(codec.encode_pose_stamped(codec.PoseStamped([0.1, -0.2, 0.3], [0, 0, 0.6, 0.8], 1.7e9 + 0.25,
+                                                                frame)))
+    raw = raw[:data.draw(st.integers(0, len(raw)))]
+    for _ in range(data.draw(st.integers(0, 4))):
+        if raw:
+            raw[data.draw(st.integers(0, len(raw) - 1))] = data.draw(st.integers(0, 255))
+    raw = bytes(raw + data.draw(st.binary(max_size=16)))
+    fast = codec._pose_stamped_fast(raw)
+    try:
+        general = codec._pose_stamped_general(raw)
+    except DecodeError:
+        assert fast is None, fast
+        return
+    assert fast is None or same_pose(fast, general), (fast, general)
+    assert same_pose(codec.decode_pose_stamped(raw), general)
+
+
 VALID = [
     codec.encode_pose_stamped(codec.PoseStamped([1, 2, 3], stamp=1.0, frame_id="PSM1_base")),
     codec.encode_joint_state(codec.JointState(("a", "b"), [1, 2], [3, 4], [5, 6], 2.0, "x")),

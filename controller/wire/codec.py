@@ -6,8 +6,9 @@ holding numpy arrays; units are SI (m, rad, s) and orientations are quaternions 
 
 Serialisation uses the ``rosbags`` type system (ROS 2 Humble definitions), with the
 ``crtk_msgs`` and ``vision_msgs`` types registered from the ``.msg`` files in ``msg/``; only
-``nav_msgs/msg/Path`` (the controller's plan, sent from its control loop) is written by numpy
-directly, byte for byte as rosbags writes it.
+``nav_msgs/msg/Path`` (the controller's plan, sent from its control loop) and
+``geometry_msgs/msg/PoseStamped`` (500 Hz each way) are written directly with numpy and
+:mod:`struct`, byte for byte as rosbags writes them, and a well-formed PoseStamped is read so.
 
 Every ``decode_*`` raises :class:`~wary.controller.wire.errors.DecodeError` on malformed bytes
 and nothing else. Trailing bytes after a complete message are ignored, as DDS readers do
@@ -316,16 +317,68 @@ def _quat(q: Any) -> list[float]:
 # --------------------------------------------------------------------------------------------
 
 
+@cache
+def _pose_stamped_layout(frame_bytes: int) -> struct.Struct:
+    """The CDR layout of a PoseStamped whose ``frame_id`` has ``frame_bytes`` bytes (its NUL included): the
+    stamp, the string, padding to the 8-byte grid (counted after the encapsulation header), 7 doubles."""
+    return struct.Struct(f"<4siII{frame_bytes}s{-(12 + frame_bytes) % 8}x7d")
+
+
 def encode_pose_stamped(msg: PoseStamped) -> bytes:
-    """Serialise a :class:`PoseStamped` (84 bytes for frame ``PSM1_base``)."""
-    ros = _cls(POSE_STAMPED)(
-        header=_header(msg.stamp, msg.frame_id), pose=_pose(msg.position, msg.orientation)
-    )
-    return _serialize(ros, POSE_STAMPED)
+    """Serialise a :class:`PoseStamped` (84 bytes for frame ``PSM1_base``).
+
+    Packed with :mod:`struct` rather than through rosbags (byte for byte the same,
+    ``tests/test_wire_codec.py``): the simulator writes two of these at 500 Hz and the controller one,
+    and rosbags' message objects took 0.1-0.3 ms per message on a 2-core machine, 30 times this.
+    """
+    frame = msg.frame_id.encode("utf-8") + b"\x00"
+    sec, nsec = seconds_to_stamp(msg.stamp)
+    p, q = msg.position, msg.orientation
+    return _pose_stamped_layout(len(frame)).pack(
+        CDR_LE_HEADER, sec, nsec, len(frame), frame, float(p[0]), float(p[1]), float(p[2]),
+        float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+
+_STAMP_AND_LENGTH = struct.Struct("<iII")
+_SEVEN_DOUBLES = struct.Struct("<7d")
 
 
 def decode_pose_stamped(data: bytes) -> PoseStamped:
-    """Parse a ``geometry_msgs/msg/PoseStamped``; non-finite numbers are a :class:`DecodeError`."""
+    """Parse a ``geometry_msgs/msg/PoseStamped``; non-finite numbers are a :class:`DecodeError`.
+
+    A well-formed little-endian message is read with :mod:`struct` (:func:`_pose_stamped_fast`); anything
+    else goes through rosbags, which accepts or refuses it and names what is wrong.
+    """
+    fast = _pose_stamped_fast(data)
+    return fast if fast is not None else _pose_stamped_general(data)
+
+
+def _pose_stamped_fast(data: Any) -> PoseStamped | None:
+    """The common case of :func:`decode_pose_stamped` without rosbags' message objects (a tenth of the time,
+    at 500 Hz in the simulator and the controller): little-endian bytes with a NUL-terminated UTF-8 frame,
+    finite numbers and ``nanosec`` below 1e9; None for anything else, which the general path decides
+    (``tests/test_wire_codec.py`` holds the two to the same answers)."""
+    if type(data) is not bytes or len(data) < 16 or data[:4] != CDR_LE_HEADER:
+        return None
+    sec, nsec, n = _STAMP_AND_LENGTH.unpack_from(data, 4)
+    start = 4 + 12 + n + (-(12 + n) % 8)
+    if n == 0 or nsec >= 1_000_000_000 or len(data) < start + 56 or data[15 + n] != 0:
+        return None
+    try:
+        frame = data[16:15 + n].decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    v = _SEVEN_DOUBLES.unpack_from(data, start)
+    if not all(map(math.isfinite, v)):
+        return None
+    pos, quat = np.array(v[:3]), np.array(v[3:])
+    pos.setflags(write=False)
+    quat.setflags(write=False)
+    return PoseStamped(pos, quat, stamp_to_seconds(sec, nsec), frame)
+
+
+def _pose_stamped_general(data: bytes) -> PoseStamped:
+    """:func:`decode_pose_stamped` through rosbags: any byte order, and the errors."""
     ros = _deserialize(data, POSE_STAMPED)
     pos = _finite(_point(ros.pose.position), "pose.position", POSE_STAMPED)
     quat = _finite(_quat(ros.pose.orientation), "pose.orientation", POSE_STAMPED)
