@@ -70,9 +70,14 @@ class DeliveryDelays:
     delivery cancel in the excess over the smallest lag of the last ``DELAY_WINDOW`` s). A command
     that came more than ``LATE_COMMAND`` late is counted: the arm then shows the controller's
     command late, and the controller, which cannot tell, sees a tracking error of ``speed * delay``.
+
+    :meth:`arrived` runs on Zenoh's callback thread and :meth:`max_ms` on the loop's: both hold a lock
+    (iterating the deque while the other appended raised "deque mutated during iteration" and ended
+    the simulator).
     """
 
     def __init__(self) -> None:
+        self._lock = threading.Lock()
         self.late = 0  # commands delivered more than LATE_COMMAND after the best, since the start
         self._best: collections.deque[tuple[float, float]] = collections.deque()  # (arrival, lag), lag increasing
         self._recent: collections.deque[tuple[float, float]] = collections.deque(maxlen=2000)  # (arrival, excess)
@@ -80,20 +85,22 @@ class DeliveryDelays:
     def arrived(self, stamp: float, arrival: float) -> None:
         """One command stamped ``stamp`` (sender's wall clock, s) that arrived at ``arrival`` (wall clock, s)."""
         lag = arrival - stamp
-        best = self._best
-        while best and best[-1][1] >= lag:  # a monotonic deque: the window's minimum at its left
-            best.pop()
-        best.append((arrival, lag))
-        while best[0][0] < arrival - DELAY_WINDOW:
-            best.popleft()
-        excess = lag - best[0][1]
-        if excess > LATE_COMMAND:
-            self.late += 1
-        self._recent.append((arrival, excess))
+        with self._lock:
+            best = self._best
+            while best and best[-1][1] >= lag:  # a monotonic deque: the window's minimum at its left
+                best.pop()
+            best.append((arrival, lag))
+            while best[0][0] < arrival - DELAY_WINDOW:
+                best.popleft()
+            excess = lag - best[0][1]
+            if excess > LATE_COMMAND:
+                self.late += 1
+            self._recent.append((arrival, excess))
 
     def max_ms(self, now: float) -> float:
         """The largest excess over the last second before ``now`` (wall clock, s), ms (0 with none)."""
-        recent = [e for t, e in self._recent if now - t <= 1.0]
+        with self._lock:
+            recent = [e for t, e in self._recent if now - t <= 1.0]
         return 1000.0 * max(recent) if recent else 0.0
 
 

@@ -33,6 +33,39 @@ def test_a_command_held_up_past_the_threshold_is_counted_and_shown_for_a_second(
     assert d.max_ms(2.1) == 0.0  # more than a second later
 
 
+def test_the_loop_reads_the_delays_while_zenohs_thread_adds_to_them():
+    """The two threads of the simulator at once: reading the last second's delays while commands arrive
+    raised "deque mutated during iteration" in the loop and ended the simulator (a fresh-clone make test,
+    2026-12-25). Thread switches every microsecond make the overlap certain within the 2 s."""
+    import sys
+    import threading
+
+    d = DeliveryDelays()
+    stop = threading.Event()
+
+    def feed():
+        t = 1000.0
+        while not stop.is_set():
+            t += 0.002
+            d.arrived(t - 0.001, t)
+
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    feeder = threading.Thread(target=feed)
+    feeder.start()
+    reads = 0
+    try:
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            d.max_ms(1e9)
+            reads += 1
+    finally:
+        stop.set()
+        feeder.join()
+        sys.setswitchinterval(previous)
+    assert reads > 0 and len(d._recent) > 0
+
+
 def test_the_best_delivery_is_forgotten_after_the_window():
     # one lucky fast delivery long ago must not make every later command look late
     d = DeliveryDelays()
@@ -48,6 +81,7 @@ def test_the_best_delivery_is_forgotten_after_the_window():
 def test_the_count_matches_a_brute_force_window_minimum(lags):
     d = DeliveryDelays()
     arrivals = [0.01 * i + lag for i, lag in enumerate(lags)]
+    lags = [a - 0.01 * i for i, a in enumerate(arrivals)]  # as the receiver computes them (0.04 - 0.03 > 0.01)
     late = 0
     for i, (a, lag) in enumerate(zip(arrivals, lags, strict=True)):
         best = min(x for j, x in enumerate(lags[:i + 1]) if arrivals[j] >= a - DELAY_WINDOW)
