@@ -147,6 +147,8 @@ def test_residual_jacobian_with_moving_obstacles_matches_finite_differences():
         assert np.linalg.norm(J[:, j] - fd) <= 0.05 * np.linalg.norm(fd) + 1e-9
 
 
+@pytest.mark.slow  # 27 s: make test-all; in make test the crumb class is learned from the shipped sweep
+# demonstrations, their recorded motions replayed, by tests/integration/test_sweep_integration.py
 def test_learning_a_pushed_object_needs_its_recorded_motion():
     """Demonstrations made by the controller with a known attracting class and a crumb that moves: the fit that
     replays the motion learns an attracting class that explains held-out demonstrations near their noise; the fit that

@@ -37,6 +37,8 @@ def spatial_model_dir(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # needs the 3-D example learned (44-60 s; tests/test_spatial_example.py): make test-all; 3-D
+# shape-aware terms in the MPC are tests/test_shape_aware_mpc.py, the shaft in the solver tests/test_shaft_in_solver.py
 def test_a_sphere_on_a_spatial_path_is_avoided_with_shape_aware_terms(spatial_model_dir):
     model = read_model(spatial_model_dir)
     catalogue = load_catalogue(spatial_model_dir)

@@ -62,6 +62,8 @@ def results(spatial_model_dir):
     return out
 
 
+@pytest.mark.slow  # the 3-D example learned: 44-60 s, with tests/test_service_spatial.py and
+# tests/integration/test_spatial_run.py (the only tests of make test that used it): make test-all
 def test_a_3d_model_is_learned_with_the_examples_own_class(spatial_model_dir):
     model = read_model(spatial_model_dir)
     assert model.dim == 3 and model.frame == "PSM1_base" and set(model.classes) == {"cat", "vase"}

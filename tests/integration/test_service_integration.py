@@ -127,6 +127,7 @@ def test_an_obstacle_published_mid_motion_is_avoided(rig):
     assert ob["id"] == "cat_late" and ob["class"] == "cat"
 
 
+@pytest.mark.slow  # 4 s: make test-all; the same in the control step is tests/test_service_control.py
 @RERUN_ON_STALL
 def test_an_unknown_class_label_is_handled_as_the_default_class(rig, planar_model_dir):
     c = rig.client
@@ -254,6 +255,9 @@ def test_wary_move_then_wary_goal_waits_for_the_arrival_and_wary_status_reports_
     assert doc.returncode == 0 and json.loads(doc.stdout)["state"] == "holding", doc
 
 
+@pytest.mark.slow  # 9 s (four CLI processes): make test-all; a rejected goal in the control step is
+# tests/test_service_control.py, wary goal as a process the test above (wary goal and wary status without a
+# controller have no quicker test)
 def test_wary_goal_reports_a_rejected_goal_and_a_missing_controller(rig):
     rig.ready_at([0.02, 0.02])
     off_plane = to_base(np.array([0.09, 0.07]), ORIGIN)[0] + np.array([0.0, 0.0, 0.02])

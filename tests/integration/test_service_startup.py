@@ -42,6 +42,7 @@ def _first_status_times(client: ControllerClient, timeout: float) -> tuple[float
     return first, time.monotonic()
 
 
+@pytest.mark.slow  # 8 s: make test-all; a goal before the arm exists, held then started, is the test below
 def test_a_goal_sent_as_soon_as_the_controller_is_up_is_executed(planar_model_dir, tmp_path):
     sim_port, ctl_port = free_tcp_port(), free_tcp_port()
     sim = SimProcess("--enabled", "--at-start", "--scene", str(_scene(tmp_path)), port=sim_port)

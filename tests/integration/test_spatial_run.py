@@ -76,6 +76,8 @@ def run_scene(model_dir, scene_file, *sim_args: str, holding: bool = True) -> Ra
         sim.cleanup()
 
 
+@pytest.mark.slow  # needs the 3-D example learned (44-60 s): make test-all; 3-D poses and oriented objects through
+# the processes are tests/integration/test_sim_oriented.py and test_record_integration.py
 @RERUN_ON_STALL
 def test_a_heldout_3d_scene_runs_to_the_goal_without_contact(spatial_model_dir):
     scene_file = SPATIAL / "heldout" / "scenes" / "cat_vase.yaml"
