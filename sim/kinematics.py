@@ -173,6 +173,8 @@ def _rows(m: np.ndarray) -> tuple:
 
 
 _R03_ZERO_ROWS = _rows(_R03_ZERO)
+_LOWER = tuple(float(v) for v in JOINT_LOWER)
+_UPPER = tuple(float(v) for v in JOINT_UPPER)
 _RX_MINUS_PI2_ROWS = _rows(_RX_MINUS_PI2)
 _TOOLTIP_ROWS = _rows(TOOLTIP_ROTATION)
 
@@ -291,34 +293,36 @@ def inverse_kinematics(
     """
     p = np.asarray(position, dtype=float).reshape(3)
     w = np.asarray(wrist, dtype=float).reshape(3)
-    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(w))):
+    # floats from here: at 500 Hz (every servo_cp) numpy's per-call overhead was most of the time
+    px, py, pz = (float(v) for v in p)
+    w0, w1, w2 = (float(v) for v in w)
+    if not all(math.isfinite(v) for v in (px, py, pz, w0, w1, w2)):
         raise ValueError("inverse_kinematics: position and wrist must be finite")
-    q4, q5 = float(w[0]), float(w[1])
     # tip offset from the shaft end, in frame 3 coordinates
-    u = WRIST_LENGTH * np.array(
-        [math.cos(q4) * math.sin(q5), math.sin(q4) * math.sin(q5), math.cos(q5)]
-    )
-    u_perp2 = u[0] ** 2 + u[1] ** 2
-    r = float(np.linalg.norm(p))
+    u0 = WRIST_LENGTH * math.cos(w0) * math.sin(w1)
+    u1 = WRIST_LENGTH * math.sin(w0) * math.sin(w1)
+    u2 = WRIST_LENGTH * math.cos(w1)
+    u_perp2 = u0 ** 2 + u1 ** 2
+    r = math.sqrt(px * px + py * py + pz * pz)
     exact = True
-    s_min = max(min_shaft_depth, JOINT_LOWER[2] - SHAFT_END_BEHIND)
-    s_max = JOINT_UPPER[2] - SHAFT_END_BEHIND
+    s_min = max(min_shaft_depth, _LOWER[2] - SHAFT_END_BEHIND)
+    s_max = _UPPER[2] - SHAFT_END_BEHIND
     if r * r >= u_perp2:
-        s = -u[2] + math.sqrt(r * r - u_perp2)
+        s = -u2 + math.sqrt(r * r - u_perp2)
     else:
         s, exact = s_min, False
     if s < s_min or s > s_max:
         s, exact = min(max(s, s_min), s_max), False
-    m = u + np.array([0.0, 0.0, s])
-    n = _R03_ZERO @ m
-    reach = float(np.linalg.norm(m))
+    m = (u0, u1, u2 + s)
+    n = tuple(row[0] * m[0] + row[1] * m[1] + row[2] * m[2] for row in _R03_ZERO_ROWS)
+    reach = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
     if r < 1e-12:
-        target = np.array([0.0, 0.0, -reach])  # no direction given: straight down
+        target = (0.0, 0.0, -reach)  # no direction given: straight down
         exact = False
     elif not exact:
-        target = p * (reach / r)
+        target = (px * (reach / r), py * (reach / r), pz * (reach / r))
     else:
-        target = p
+        target = (px, py, pz)
     # pitch: target_y = n_y cos(q2) + n_z sin(q2)
     big_r = math.hypot(n[1], n[2])
     phi = math.atan2(n[2], n[1])
@@ -331,17 +335,17 @@ def inverse_kinematics(
         cp, sp = math.cos(q2), math.sin(q2)
         wx, wz = n[0], -n[1] * sp + n[2] * cp  # Rx(-q2) n, x and z components
         q1 = _wrap(math.atan2(target[2], target[0]) - math.atan2(wz, wx))
-        inside = JOINT_LOWER[0] <= q1 <= JOINT_UPPER[0] and JOINT_LOWER[1] <= q2 <= JOINT_UPPER[1]
+        inside = _LOWER[0] <= q1 <= _UPPER[0] and _LOWER[1] <= q2 <= _UPPER[1]
         candidates.append((not inside, abs(q2) + abs(q1), q1, q2))
     candidates.sort()
     outside, _, q1, q2 = candidates[0]
-    q = np.array([q1, q2, s + SHAFT_END_BEHIND, w[0], w[1], w[2]])
+    q = (q1, q2, s + SHAFT_END_BEHIND, w0, w1, w2)
     if outside:
         exact = False
-    clamped = clamp_joints(q)
-    if not np.allclose(clamped, q, rtol=0.0, atol=1e-12):
+    clamped = tuple(min(max(v, lo), hi) for v, lo, hi in zip(q, _LOWER, _UPPER, strict=True))
+    if any(abs(a - b) > 1e-12 for a, b in zip(clamped, q, strict=True)):
         exact = False
-    return IKSolution(clamped, exact)
+    return IKSolution(np.array(clamped), exact)
 
 
 def rotation_to_quaternion(r: np.ndarray) -> np.ndarray:
