@@ -93,3 +93,19 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.integration)
         if not slow and item.get_closest_marker("slow") is not None:
             item.add_marker(skip)
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        items.sort(key=_compile_order)
+
+
+#: Unit-test modules that compile the closed loop and the solver on their own (no learned model): run last, by
+#: when the worker learning the planar model has put those kernels into numba's disk cache.
+COMPILE_AFTER_LEARNING = ("test_arrival.py", "test_mpc.py", "test_shaft_in_solver.py", "test_ioc.py")
+
+
+def _compile_order(item) -> int:
+    """xdist hands each worker a run of consecutive tests: the tests that learn the planar model first (one worker
+    compiles the IOC and MPC kernels while learning it), the modules of :data:`COMPILE_AFTER_LEARNING` last. In
+    collection order both workers compiled the same kernels at once (55-60 s each on a 2-core machine)."""
+    if "planar_model_dir" in getattr(item, "fixturenames", ()):
+        return 0
+    return 2 if Path(str(item.fspath)).name in COMPILE_AFTER_LEARNING else 1
