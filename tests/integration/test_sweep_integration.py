@@ -17,6 +17,8 @@ import time
 import numpy as np
 import pytest
 
+from tests.support.service_rig import RERUN_ON_STALL, load_stall
+
 pytestmark = pytest.mark.integration
 
 
@@ -35,7 +37,7 @@ def _brief(trials: list[dict]) -> str:
                    p["end_state"]) for p in t["passes"]]
         out.append(f"trial {t['index']}: crumbs (mm) {ends}; passes {passes}; end {t['end_state']} "
                    f"{t['end_reason']!r}; resumes {t['resumes']}; vase contacts {t['vase_contacts']}; "
-                   f"error {t['error']!r}")
+                   f"error {t['error']!r}; simulator starved: {t.get('starved')}")
     return "\n".join(out)
 
 
@@ -50,6 +52,7 @@ def _sweep(cache_dir, *args):
     return proc, doc
 
 
+@RERUN_ON_STALL
 def test_two_harder_trials_through_the_whole_stack(tmp_path, cache_dir):
     """Two trials of the spread rule (seed 0; two crumbs each, the vase among them): every crumb must end in the
     pan, one pass per crumb at most plus one (and one per via point), and nothing may touch the vase.
@@ -64,7 +67,12 @@ def test_two_harder_trials_through_the_whole_stack(tmp_path, cache_dir):
     V's edge; 2 of 14 replays lost it too) and then trial 86 (5.9 mm off; all in in its 5 replays), and trial 13
     before them; where three crumbs share the V, one rides at its edge and meets the pan's side wall. What
     this test guards is that the whole stack sweeps several crumbs past a vase into the pan; the share over
-    100 trials, three-crumb trials included, is the README's figure, not this test's."""
+    100 trials, three-crumb trials included, is the README's figure, not this test's.
+
+    In three fresh-clone runs on a slow day (2026-12-25) trial 7 or 88 lost a crumb after tracking-error
+    stops of 7-12 mm in two; alone on the quiet machine both were all in twice. A crumb lost in a trial
+    during which the simulator says it was starved (its sim/status counters, the trial's ``starved``) is a
+    LoadStall, rerun at most twice; a crumb lost without that evidence fails at once."""
     out = tmp_path / "trial.png"
     # --stale-after 0.25: this 2-core machine runs other suites beside it, and a controller starved of the arm's
     # state for 50 ms stops (three times in a row ends the trial); what is tested here is the sweep
@@ -74,6 +82,9 @@ def test_two_harder_trials_through_the_whole_stack(tmp_path, cache_dir):
     assert doc["placement"] == "spread" and s["trials"] == 2 and [t["index"] for t in doc["trials"]] == [7, 88]
     assert [len(t["crumbs_in_pan"]) for t in doc["trials"]] == [2, 2]  # harder: several crumbs
     assert s["trials_touching_vase"] == 0 and s["vase_contact_steps"] == 0, _brief(doc["trials"])
+    lost = [t for t in doc["trials"] if not all(t["crumbs_in_pan"].values())]
+    if lost and all(t.get("starved") for t in lost):  # the simulated arm fell behind: the machine's, not the sweep's
+        load_stall(_brief(lost))
     assert s["crumbs_in_pan"] == s["crumbs"] == 4, _brief(doc["trials"])
     assert proc.returncode == 0 and doc["exit_status"] == 0
     for t in doc["trials"]:

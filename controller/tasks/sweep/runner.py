@@ -325,6 +325,7 @@ def _alive(stack: _Stack) -> None:
 def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, start3, goal3, opts: SweepOptions,
            to_base, to_plane) -> tuple[TrialResult, dict]:
     from wary.controller.client.controller import wait_until
+    from wary.controller.client.starvation import starvation_evidence
     from wary.controller.service.goals import fmt_mm
 
     c = stack.client
@@ -342,6 +343,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
     workspace = stack.workspace
     before = c.fresh_status() or c.status
     pauses = before["counts"]["pauses"]
+    sim_before = c.sim_status  # the latest (1 Hz); its counters only grow
     c.start_recording()
     resumes: list[str] = []
     passes: list[dict] = []
@@ -427,6 +429,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
                 tool_path=tool)
     res.resumes = resumes
     res.passes = passes
+    res.starved = starvation_evidence(sim_before, c.sim_status)
     if end is None and not (stuck and not passes):
         res.error = reason
     if failed:

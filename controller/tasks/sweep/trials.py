@@ -239,7 +239,9 @@ class TrialResult:
     pair: which simulator + controller pair ran it (``--jobs``). crumb_paths: id -> its [x, y] m on
     ``scene/obstacles`` while the controller swept, at most every ``PATH_STEP`` m. passes: each sweep of the
     trial (:mod:`.passes`): the crumb it started behind (None: from the task's start), its start [x, y] m,
-    its time s and end state.
+    its time s and end state. starved: the simulator's evidence that it was starved of CPU during the trial
+    (``sim/status`` counters that moved, :func:`wary.controller.client.starvation.starvation_evidence`),
+    or None.
     """
 
     index: int
@@ -258,6 +260,7 @@ class TrialResult:
     pair: int = 0
     crumb_paths: dict[str, list[list[float]]] = field(default_factory=dict)
     passes: list[dict] = field(default_factory=list)
+    starved: str | None = None
 
     @property
     def crumb_ok(self) -> bool:
