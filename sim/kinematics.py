@@ -145,14 +145,6 @@ def forward_frames(q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _rz(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-_RX_MINUS_PI2 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-
-
 def _mul3(a: tuple, b: tuple) -> tuple:
     """The product of two 3x3 matrices given as row tuples (at the publish rate numpy's call overhead is most
     of the time of a 3x3 product)."""
@@ -175,19 +167,24 @@ def _rows(m: np.ndarray) -> tuple:
 _R03_ZERO_ROWS = _rows(_R03_ZERO)
 _LOWER = tuple(float(v) for v in JOINT_LOWER)
 _UPPER = tuple(float(v) for v in JOINT_UPPER)
-_RX_MINUS_PI2_ROWS = _rows(_RX_MINUS_PI2)
+_RX_MINUS_PI2_ROWS = ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0))
 _TOOLTIP_ROWS = _rows(TOOLTIP_ROTATION)
+
+
+def _shaft_rows(yaw: float, pitch: float) -> tuple:
+    """:func:`shaft_rotation` as 3 row tuples: Ry(-yaw) Rx(-pitch) R03(0)."""
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    ry = ((cy, 0.0, -sy), (0.0, 1.0, 0.0), (sy, 0.0, cy))  # Ry(-yaw)
+    rx = ((1.0, 0.0, 0.0), (0.0, cp, sp), (0.0, -sp, cp))  # Rx(-pitch)
+    return _mul3(_mul3(ry, rx), _R03_ZERO_ROWS)
 
 
 def tip_pose_rows(q) -> tuple[tuple[float, float, float], tuple]:
     """Tool-tip position (x, y, z) m and rotation (3 row tuples) in ``PSM1_base`` for joints ``q`` (6,), in
     floats: :func:`forward_kinematics` without numpy (the simulator computes two at 500 Hz)."""
     q0, q1, q2, q3, q4, q5 = (float(v) for v in q)
-    cy, sy = math.cos(q0), math.sin(q0)
-    cp, sp = math.cos(q1), math.sin(q1)
-    ry = ((cy, 0.0, -sy), (0.0, 1.0, 0.0), (sy, 0.0, cy))  # Ry(-yaw)
-    rx = ((1.0, 0.0, 0.0), (0.0, cp, sp), (0.0, -sp, cp))  # Rx(-pitch)
-    r3 = _mul3(_mul3(ry, rx), _R03_ZERO_ROWS)
+    r3 = _shaft_rows(q0, q1)
     r5 = _mul3(_mul3(_mul3(r3, _rz_rows(q3)), _RX_MINUS_PI2_ROWS), _rz_rows(q4 - _PI2))
     rot = _mul3(_mul3(_mul3(r5, _RX_MINUS_PI2_ROWS), _rz_rows(q5 - _PI2)), _TOOLTIP_ROWS)
     depth = q2 - SHAFT_END_BEHIND
@@ -234,11 +231,7 @@ def tip_position(q: np.ndarray) -> np.ndarray:
 
 def shaft_rotation(yaw: float, pitch: float) -> np.ndarray:
     """Orientation (3, 3) of frame 3 (z = shaft direction) in ``PSM1_base``."""
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    ry = np.array([[cy, 0.0, -sy], [0.0, 1.0, 0.0], [sy, 0.0, cy]])  # Ry(-yaw)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cp, sp], [0.0, -sp, cp]])  # Rx(-pitch)
-    return ry @ rx @ _R03_ZERO
+    return np.array(_shaft_rows(float(yaw), float(pitch)))
 
 
 def shaft_direction(q: np.ndarray) -> np.ndarray:
@@ -349,24 +342,9 @@ def inverse_kinematics(
 
 
 def rotation_to_quaternion(r: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) -> unit quaternion (4,) ``(x, y, z, w)`` with ``w >= 0``."""
-    r = np.asarray(r, dtype=float)
-    tr = r[0, 0] + r[1, 1] + r[2, 2]
-    if tr > 0.0:
-        s = math.sqrt(tr + 1.0) * 2.0
-        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
-    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-        s = math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2]) * 2.0
-        q = [0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s]
-    elif r[1, 1] > r[2, 2]:
-        s = math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2]) * 2.0
-        q = [(r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s]
-    else:
-        s = math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1]) * 2.0
-        q = [(r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+    """Rotation matrix (3, 3) -> unit quaternion (4,) ``(x, y, z, w)`` with ``w >= 0``
+    (:func:`rotation_rows_to_quaternion`)."""
+    return np.array(rotation_rows_to_quaternion(_rows(np.asarray(r, dtype=float)[:3, :3])))
 
 
 def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:

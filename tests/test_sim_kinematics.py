@@ -57,7 +57,7 @@ def test_fast_forward_kinematics_equals_the_dh_chain():
         np.testing.assert_allclose(kin.forward_kinematics(q), kin.forward_frames(q)[6], atol=1e-12)
 
 
-def test_the_float_quaternion_equals_the_array_one_in_every_branch():
+def test_the_quaternion_is_scipys_in_every_branch():
     from scipy.spatial.transform import Rotation
 
     rots = Rotation.random(400, random_state=3).as_matrix()
@@ -65,8 +65,10 @@ def test_the_float_quaternion_equals_the_array_one_in_every_branch():
     branches = set()
     for r in rots:
         rows = tuple(tuple(row) for row in r)
-        want = kin.rotation_to_quaternion(r)
+        want = Rotation.from_matrix(r).as_quat()
+        want = -want if want[3] < 0 else want  # the same quaternion with w >= 0
         np.testing.assert_allclose(kin.rotation_rows_to_quaternion(rows), want, atol=1e-15)
+        np.testing.assert_allclose(kin.rotation_to_quaternion(r), want, atol=1e-15)
         tr = np.trace(r)
         branches.add(0 if tr > 0 else 1 if r[0, 0] > max(r[1, 1], r[2, 2]) else 2 if r[1, 1] > r[2, 2] else 3)
     assert branches == {0, 1, 2, 3}

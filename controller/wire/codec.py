@@ -317,11 +317,18 @@ def _quat(q: Any) -> list[float]:
 # --------------------------------------------------------------------------------------------
 
 
+def _pose_doubles_at(frame_bytes: int) -> int:
+    """Where the 7 doubles of a PoseStamped start in its payload when its ``frame_id`` has ``frame_bytes`` bytes
+    (its NUL included): after the encapsulation header, the stamp, the string's length and the string, on the
+    8-byte grid counted from the end of the encapsulation header."""
+    return 16 + frame_bytes + (-(12 + frame_bytes) % 8)
+
+
 @cache
 def _pose_stamped_layout(frame_bytes: int) -> struct.Struct:
     """The CDR layout of a PoseStamped whose ``frame_id`` has ``frame_bytes`` bytes (its NUL included): the
-    stamp, the string, padding to the 8-byte grid (counted after the encapsulation header), 7 doubles."""
-    return struct.Struct(f"<4siII{frame_bytes}s{-(12 + frame_bytes) % 8}x7d")
+    header, the stamp, the string, padding (:func:`_pose_doubles_at`), 7 doubles."""
+    return struct.Struct(f"<4siII{frame_bytes}s{_pose_doubles_at(frame_bytes) - 16 - frame_bytes}x7d")
 
 
 def encode_pose_stamped(msg: PoseStamped) -> bytes:
@@ -361,7 +368,7 @@ def _pose_stamped_fast(data: Any) -> PoseStamped | None:
     if type(data) is not bytes or len(data) < 16 or data[:4] != CDR_LE_HEADER:
         return None
     sec, nsec, n = _STAMP_AND_LENGTH.unpack_from(data, 4)
-    start = 4 + 12 + n + (-(12 + n) % 8)
+    start = _pose_doubles_at(n)
     if n == 0 or nsec >= 1_000_000_000 or len(data) < start + 56 or data[15 + n] != 0:
         return None
     try:
