@@ -1,15 +1,23 @@
 """The simulator's paced loop: physics at 1 kHz and each publisher at its rate, on the main thread.
 
 Paced with sleeps on the monotonic clock (never a busy wait, which would starve Zenoh's threads):
-physics every ``dt`` (catching up in small batches when a sleep overshoots; more than
-``MAX_CATCHUP_STEPS`` behind, it counts an overrun and resynchronises), the joint messages at
+physics every ``dt`` (catching up when a sleep overshoots or a step took longer than ``dt``; more
+than ``MAX_CATCHUP_STEPS`` behind, it counts an overrun and resynchronises), the joint messages at
 ``rate`` Hz, ``operating_state`` on change and at 1 Hz, ``scene/obstacles`` (and a rig's own
 messages) at 10 Hz, the diagnostics at 1 Hz, and the ``--gui`` window at 50 Hz.
+
+A catch-up runs at most one publishing period of steps (:func:`catchup_batch`) between two looks at
+the publishers: the joint messages keep their rate while the physics works off a backlog. Before,
+a loop behind by ``n`` steps ran all of them back to back, and on a loaded machine where a step of
+the sweep scene (the brush pressing on the table: 350-430 us here, against 140 us in the air) plus
+the publishing exceeded ``dt``, the backlog grew to ``MAX_CATCHUP_STEPS``: ``measured_cp`` then
+stopped for 50 ms, the controller's default staleness limit, and it stopped the arm.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -63,13 +71,14 @@ def run_loop(node: Paced, *, dt: float, rate: float, stop: threading.Event, t0: 
     """Drive ``node`` until ``stop`` is set (or ``duration`` s after ``t0``); ``dt`` s physics step, ``rate`` Hz."""
     when = Schedule.starting(t0)
     pub_period = 1.0 / rate
+    batch = catchup_batch(dt, rate)
     last_state = None
     end = None if duration is None else t0 + duration
     while not stop.is_set():
         now = time.monotonic()
         if end is not None and now >= end:
             break
-        _physics(node, when, now, dt)
+        _physics(node, when, now, dt, batch)
         if now >= when.pub:
             node.publish_joints()
             when.pub += pub_period  # a little late: catch up on the next turns
@@ -83,8 +92,14 @@ def run_loop(node: Paced, *, dt: float, rate: float, stop: threading.Event, t0: 
             time.sleep(delay)
 
 
-def _physics(node: Paced, when: Schedule, now: float, dt: float) -> None:
-    """The physics steps due by ``now``, after the inbox; resynchronise if too far behind."""
+def catchup_batch(dt: float, rate: float) -> int:
+    """The most physics steps of ``dt`` s run between two looks at a publisher of ``rate`` Hz (at least 1)."""
+    return max(1, math.floor(1.0 / (rate * dt) + 1e-9))
+
+
+def _physics(node: Paced, when: Schedule, now: float, dt: float, batch: int) -> None:
+    """The physics steps due by ``now`` (at most ``batch``; the loop comes back for the rest), after the
+    inbox; resynchronise if more than ``MAX_CATCHUP_STEPS`` behind."""
     due = int((now - when.t0) / dt) + 1 - node.physics_steps
     if due > MAX_CATCHUP_STEPS:
         node.overruns += 1
@@ -93,7 +108,7 @@ def _physics(node: Paced, when: Schedule, now: float, dt: float) -> None:
         due = 1
     if due > 0:
         node.process_inbox(now)
-        for _ in range(due):
+        for _ in range(min(due, batch)):
             node.physics_step(now)
 
 
