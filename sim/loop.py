@@ -67,11 +67,15 @@ class Schedule:
 
 
 def run_loop(node: Paced, *, dt: float, rate: float, stop: threading.Event, t0: float,
-             duration: float | None = None) -> None:
-    """Drive ``node`` until ``stop`` is set (or ``duration`` s after ``t0``); ``dt`` s physics step, ``rate`` Hz."""
+             duration: float | None = None, batch: int | None = None) -> None:
+    """Drive ``node`` until ``stop`` is set (or ``duration`` s after ``t0``); ``dt`` s physics step, ``rate`` Hz.
+
+    ``batch``: the most steps between two looks at the publishers (None: :func:`catchup_batch`;
+    ``MAX_CATCHUP_STEPS`` is the loop before it, for ``bench/sim_catchup.py``'s baseline).
+    """
     when = Schedule.starting(t0)
     pub_period = 1.0 / rate
-    batch = catchup_batch(dt, rate)
+    batch = catchup_batch(dt, rate) if batch is None else max(1, int(batch))
     last_state = None
     end = None if duration is None else t0 + duration
     while not stop.is_set():
