@@ -51,6 +51,7 @@ bench: $(VENV)/.bench-installed
 	$(PY) bench/lasa.py
 	$(PY) bench/collision.py
 	$(PY) bench/sim.py
+	$(PY) bench/sim_catchup.py
 	$(PY) bench/loop.py
 	$(PY) bench/lag.py
 
