@@ -9,7 +9,7 @@ messages) at 10 Hz, the diagnostics at 1 Hz, and the ``--gui`` window at 50 Hz.
 A catch-up runs at most one publishing period of steps (:func:`catchup_batch`) between two looks at
 the publishers: the joint messages keep their rate while the physics works off a backlog. Before,
 a loop behind by ``n`` steps ran all of them back to back, and on a loaded machine where a step of
-the sweep scene (the brush pressing on the table: 350-430 us here, against 140 us in the air) plus
+a scene whose tool presses loose bodies on a table (350-430 us here, against 140 us untouched) plus
 the publishing exceeded ``dt``, the backlog grew to ``MAX_CATCHUP_STEPS``: ``measured_cp`` then
 stopped for 50 ms, the controller's default staleness limit, and it stopped the arm.
 """
