@@ -9,10 +9,10 @@ and a test suite share it). Each publish encodes what ``wary sim`` puts on the w
 PoseStamped and a JointState, ``controller/wire/codec.py``) without sending it. Two policies, in
 alternating rounds of ``--seconds`` each (``--rounds``):
 
-* ``batched``: the loop as shipped, at most one publishing period of steps between two looks at
-  the publishers (``sim/loop.catchup_batch``: 2);
-* ``unbatched``: the loop before (the baseline): a backlog run back to back, up to
-  ``MAX_CATCHUP_STEPS`` (50) steps.
+* ``batched``: the loop as shipped, physics steps for at most ``sim/loop.CATCHUP_BUDGET`` (8 ms)
+  between two looks at the publishers;
+* ``unbatched``: the loop before (the baseline, ``budget=math.inf``): a backlog run back to back,
+  up to ``MAX_CATCHUP_STEPS`` (50) steps.
 
 Figures per policy (medians over its rounds): gaps between consecutive publishes (p50, p99, max,
 ms), how many exceeded 25 ms and 50 ms (``wary run``'s default staleness limit), the publish rate,
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import multiprocessing
 import os
 import sys
@@ -106,14 +107,14 @@ class SweepWorldNode:
         pass
 
 
-def _round(node: SweepWorldNode, seconds: float, batch: int | None) -> dict:
+def _round(node: SweepWorldNode, seconds: float, budget: float) -> dict:
     from wary.sim.loop import run_loop
 
     node.published.clear()
     node.overruns = 0
     node.physics_steps = 0  # run_loop counts the steps from its t0
     t0 = time.monotonic()
-    run_loop(node, dt=0.001, rate=500.0, stop=threading.Event(), t0=t0, duration=seconds, batch=batch)
+    run_loop(node, dt=0.001, rate=500.0, stop=threading.Event(), t0=t0, duration=seconds, budget=budget)
     gaps = np.diff(np.array(node.published)) * 1000.0
     return {"gap_p50_ms": float(np.median(gaps)), "gap_p99_ms": float(np.percentile(gaps, 99)),
             "gap_max_ms": float(gaps.max()), "gaps_over_25ms": int(np.sum(gaps > 25.0)),
@@ -122,7 +123,7 @@ def _round(node: SweepWorldNode, seconds: float, batch: int | None) -> dict:
 
 
 def main() -> int:
-    from wary.sim.loop import MAX_CATCHUP_STEPS
+    from wary.sim.loop import CATCHUP_BUDGET
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -140,8 +141,8 @@ def main() -> int:
     try:
         time.sleep(0.5)
         for _ in range(args.rounds):
-            rounds["batched"].append(_round(node, args.seconds, None))
-            rounds["unbatched"].append(_round(node, args.seconds, MAX_CATCHUP_STEPS))
+            rounds["batched"].append(_round(node, args.seconds, CATCHUP_BUDGET))
+            rounds["unbatched"].append(_round(node, args.seconds, math.inf))
     finally:
         for b in burners:
             b.terminate()

@@ -6,18 +6,21 @@ than ``MAX_CATCHUP_STEPS`` behind, it counts an overrun and resynchronises), the
 ``rate`` Hz, ``operating_state`` on change and at 1 Hz, ``scene/obstacles`` (and a rig's own
 messages) at 10 Hz, the diagnostics at 1 Hz, and the ``--gui`` window at 50 Hz.
 
-A catch-up runs at most one publishing period of steps (:func:`catchup_batch`) between two looks at
-the publishers: the joint messages keep their rate while the physics works off a backlog. Before,
-a loop behind by ``n`` steps ran all of them back to back, and on a loaded machine where a step of
-a scene whose tool presses loose bodies on a table (350-430 us here, against 140 us untouched) plus
-the publishing exceeded ``dt``, the backlog grew to ``MAX_CATCHUP_STEPS``: ``measured_cp`` then
-stopped for 50 ms, the controller's default staleness limit, and it stopped the arm.
+A catch-up runs physics steps for at most ``CATCHUP_BUDGET`` of wall time (8 ms) before the loop
+looks at its publishers again: ``measured_cp`` never stops for longer than that plus a step, and the
+backlog is still worked off in long runs of steps. Before, a loop behind by ``n`` steps ran all of
+them back to back, and on a loaded machine where a step of a scene whose tool presses loose bodies
+on a table (350-430 us here, against 140 us untouched) plus the publishing exceeded ``dt``, the
+backlog grew to ``MAX_CATCHUP_STEPS``: ``measured_cp`` then stopped for 50 ms, the controller's
+default staleness limit, and it stopped the arm. A first version of the fix bounded a catch-up to
+two steps (one publishing period) instead: the publishing between them then slowed the catch-up
+so much that the planar scene's loop resynchronised (dropped physics time) 2-5 times in 5 s
+against once, and ``wary demo`` stopped on tracking errors.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from dataclasses import dataclass
@@ -25,7 +28,8 @@ from typing import Protocol
 
 log = logging.getLogger("wary.sim")
 
-MAX_CATCHUP_STEPS = 50  # physics steps run back to back before the loop gives up and resyncs
+MAX_CATCHUP_STEPS = 50  # physics steps behind after which the loop gives up and resyncs
+CATCHUP_BUDGET = 0.008  # s of physics steps at most between two looks at the publishers
 STATE_PERIOD = 1.0  # s, operating_state when nothing changes
 OBSTACLES_PERIOD = 0.1  # s, scene/obstacles
 STATUS_PERIOD = 1.0  # s, sim/status
@@ -67,22 +71,21 @@ class Schedule:
 
 
 def run_loop(node: Paced, *, dt: float, rate: float, stop: threading.Event, t0: float,
-             duration: float | None = None, batch: int | None = None) -> None:
+             duration: float | None = None, budget: float = CATCHUP_BUDGET) -> None:
     """Drive ``node`` until ``stop`` is set (or ``duration`` s after ``t0``); ``dt`` s physics step, ``rate`` Hz.
 
-    ``batch``: the most steps between two looks at the publishers (None: :func:`catchup_batch`;
-    ``MAX_CATCHUP_STEPS`` is the loop before it, for ``bench/sim_catchup.py``'s baseline).
+    ``budget``: s of physics steps at most between two looks at the publishers (``math.inf`` is the
+    loop before it, the baseline of ``bench/sim_catchup.py``).
     """
     when = Schedule.starting(t0)
     pub_period = 1.0 / rate
-    batch = catchup_batch(dt, rate) if batch is None else max(1, int(batch))
     last_state = None
     end = None if duration is None else t0 + duration
     while not stop.is_set():
         now = time.monotonic()
         if end is not None and now >= end:
             break
-        _physics(node, when, now, dt, batch)
+        _physics(node, when, now, dt, budget)
         if now >= when.pub:
             node.publish_joints()
             when.pub += pub_period  # a little late: catch up on the next turns
@@ -96,14 +99,9 @@ def run_loop(node: Paced, *, dt: float, rate: float, stop: threading.Event, t0: 
             time.sleep(delay)
 
 
-def catchup_batch(dt: float, rate: float) -> int:
-    """The most physics steps of ``dt`` s run between two looks at a publisher of ``rate`` Hz (at least 1)."""
-    return max(1, math.floor(1.0 / (rate * dt) + 1e-9))
-
-
-def _physics(node: Paced, when: Schedule, now: float, dt: float, batch: int) -> None:
-    """The physics steps due by ``now`` (at most ``batch``; the loop comes back for the rest), after the
-    inbox; resynchronise if more than ``MAX_CATCHUP_STEPS`` behind."""
+def _physics(node: Paced, when: Schedule, now: float, dt: float, budget: float) -> None:
+    """The physics steps due by ``now`` (those that fit in ``budget`` s, at least one; the loop comes back for
+    the rest), after the inbox; resynchronise if more than ``MAX_CATCHUP_STEPS`` behind."""
     due = int((now - when.t0) / dt) + 1 - node.physics_steps
     if due > MAX_CATCHUP_STEPS:
         node.overruns += 1
@@ -112,8 +110,11 @@ def _physics(node: Paced, when: Schedule, now: float, dt: float, batch: int) -> 
         due = 1
     if due > 0:
         node.process_inbox(now)
-        for _ in range(min(due, batch)):
+        stop_at = time.monotonic() + budget
+        for _ in range(due):
             node.physics_step(now)
+            if time.monotonic() >= stop_at:  # the publishers are due a look: the rest on the next turns
+                break
 
 
 def _state(node: Paced, when: Schedule, now: float, last_state):

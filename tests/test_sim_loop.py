@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
-import pytest
-from wary.sim.loop import MAX_CATCHUP_STEPS, catchup_batch, run_loop
+from wary.sim.loop import CATCHUP_BUDGET, MAX_CATCHUP_STEPS, run_loop
 
 
 class SlowNode:
@@ -54,29 +54,31 @@ def _longest_run_of_steps(events: list[str]) -> int:
     return longest
 
 
-@pytest.mark.parametrize(("dt", "rate", "batch"), [(0.001, 500.0, 2), (0.001, 1000.0, 1), (0.001, 2000.0, 1),
-                                                   (0.001, 250.0, 4), (0.002, 500.0, 1)])
-def test_the_catchup_batch_is_one_publishing_period_of_steps(dt, rate, batch):
-    assert catchup_batch(dt, rate) == batch
-
-
-def test_a_loop_behind_its_physics_keeps_publishing_between_short_batches():
-    # 1.5 ms steps at dt = 1 ms: the backlog grows until the loop resynchronises (an overrun). Before the
-    # batches, the loop ran the whole backlog (up to MAX_CATCHUP_STEPS steps, 50 ms of physics) without
-    # publishing once: on a loaded machine the controller then saw no measured_cp for 50 ms and stopped.
+def test_a_loop_behind_its_physics_keeps_publishing_between_budgeted_runs_of_steps():
+    # 1.5 ms steps at dt = 1 ms: the backlog grows until the loop resynchronises (an overrun). Before the budget,
+    # the loop ran the whole backlog (up to MAX_CATCHUP_STEPS steps, 50 ms of physics) without publishing once: on
+    # a loaded machine the controller then saw no measured_cp for 50 ms and stopped.
     node = SlowNode(0.0015)
-    stop = threading.Event()
-    run_loop(node, dt=0.001, rate=500.0, stop=stop, t0=time.monotonic(), duration=0.6)
+    run_loop(node, dt=0.001, rate=500.0, stop=threading.Event(), t0=time.monotonic(), duration=0.6)
     assert node.events.count("step") > MAX_CATCHUP_STEPS  # long enough to fall more than a resync behind
     assert node.overruns >= 1
-    # a look at the publisher may come a little before its period is up: one batch more then runs first
-    assert _longest_run_of_steps(node.events) <= 2 * catchup_batch(0.001, 500.0)
+    # a run of steps ends once CATCHUP_BUDGET has passed: each step takes at least 1.5 ms, so at most this many
+    # (twice: a look at the publisher may come a little before its period is up, and another run goes first)
+    per_look = math.floor(CATCHUP_BUDGET / 0.0015) + 1
+    assert _longest_run_of_steps(node.events) <= 2 * per_look < MAX_CATCHUP_STEPS
     assert node.events.count("publish") > MAX_CATCHUP_STEPS // 2
 
 
-def test_a_loop_that_keeps_up_runs_every_step_due():
+def test_without_a_budget_the_backlog_runs_back_to_back():
+    # the baseline bench/sim_catchup.py compares with: the loop before the budget
+    node = SlowNode(0.0015)
+    run_loop(node, dt=0.001, rate=500.0, stop=threading.Event(), t0=time.monotonic(), duration=0.6, budget=math.inf)
+    assert _longest_run_of_steps(node.events) > 2 * (math.floor(CATCHUP_BUDGET / 0.0015) + 1)
+
+
+def test_a_loop_that_keeps_up_runs_every_step_due_in_runs_of_a_few():
     node = SlowNode(0.0)
     run_loop(node, dt=0.001, rate=500.0, stop=threading.Event(), t0=time.monotonic(), duration=0.2)
-    # the batches still work a backlog off: a loop that ran one batch per publishing period would make ~100
+    # about 200 steps due; a loop that fell far behind would make far fewer (or resynchronise)
     assert node.physics_steps >= 150
-    assert _longest_run_of_steps(node.events) <= 4
+    assert node.events.count("publish") >= 75
