@@ -81,7 +81,10 @@ def test_wary_demo_reaches_the_goal_keeping_each_class_distance_without_collisio
     world = HorizonObstacles(obstacles, load_catalogue(planar_model_dir), 2, len(path) - 1)
     check = world.check(path)
     assert not check.collides and check.min_clearance > 0.0
-    assert fig["loop"]["rate_hz"] > 400  # the figure exists and is sane (timing budgets live in bench/)
+    # the figure exists and is sane: the loop ticks on most measured_cp samples (500 Hz). Not a budget: the
+    # 500 Hz one is bench/loop.py's; with the integration suite's other processes on the 2 cores this
+    # machine's fresh-clone runs measured 369-393 Hz, which the earlier "> 400" failed twice
+    assert 200 < fig["loop"]["rate_hz"] < 600
 
 
 # ------------------------------------------------------------------------------------------ shared rig
