@@ -121,6 +121,18 @@ def test_a_straight_push_slides_the_crumb_into_the_pan():
         np.testing.assert_allclose(world.obstacle_positions()[0], after["crumb_0"]["position"], atol=1e-6)
 
 
+def test_the_sweep_world_solves_contacts_with_the_rigs_iterations_and_other_worlds_keep_pybullets():
+    from wary.controller.tasks.sweep.sim.rig import SOLVER_ITERATIONS
+
+    lay = layout_scene(sweep_scene())
+    q0 = kin.inverse_kinematics(lay.start).q
+    with World(lay, q0=q0) as world:
+        assert world._p.getPhysicsEngineParameters(physicsClientId=world.cid)["numSolverIterations"] \
+            == SOLVER_ITERATIONS == 20
+    with World(layout_scene(Scene(start=(0, 0), goal=(0.1, 0))), q0=q0) as plain:
+        assert plain._p.getPhysicsEngineParameters(physicsClientId=plain.cid)["numSolverIterations"] == 50
+
+
 def test_touching_the_vase_is_counted_and_moves_it():
     scene = sweep_scene(crumb=(0.05, 0.045), vase=(0.09, 0.0))  # the vase right on the stroke
     lay = layout_scene(scene)

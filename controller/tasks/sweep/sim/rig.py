@@ -24,6 +24,10 @@ from wary.sim.rigs import WorldRig
 GRAVITY = 9.81  # m/s^2
 BRUSH_MAX_FORCE = 50.0  # N, the weld between the tool tip and the brush
 PLACE_LIFT = 1e-4  # m: placed objects start this far above the table
+# PyBullet's contact-solver iterations per step (its default is 50). The sweep world's step took 478 us
+# on average with 50 and 301 us with 20 (brush on the table, this 2-core machine), and at 50 the
+# simulator fell behind real time several times a second beside the controller.
+SOLVER_ITERATIONS = 20
 
 
 def _yaw_quaternion(yaw: float) -> list[float]:
@@ -41,6 +45,7 @@ class SweepRig(WorldRig):
     def __init__(self, world):
         p, cid = world._p, world.cid
         self._p, self.cid, self.world = p, cid, world
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, physicsClientId=cid)
         layout = world.layout
         self.layout = layout
         self.brush: int | None = None
