@@ -9,14 +9,14 @@ and a test suite share it). Each publish encodes what ``wary sim`` puts on the w
 PoseStamped and a JointState, ``controller/wire/codec.py``) without sending it. Two policies, in
 alternating rounds of ``--seconds`` each (``--rounds``):
 
-* ``batched``: the loop as shipped, physics steps for at most ``sim/loop.CATCHUP_BUDGET`` (8 ms)
+* ``budget``: the loop as shipped, physics steps for at most ``sim/loop.CATCHUP_BUDGET`` (8 ms)
   between two looks at the publishers;
-* ``unbatched``: the loop before (the baseline, ``budget=math.inf``): a backlog run back to back,
+* ``unbudgeted``: the loop before (the baseline, ``budget=math.inf``): a backlog run back to back,
   up to ``MAX_CATCHUP_STEPS`` (50) steps.
 
 Figures per policy (medians over its rounds): gaps between consecutive publishes (p50, p99, max,
 ms), how many exceeded 25 ms and 50 ms (``wary run``'s default staleness limit), the publish rate,
-the overruns (backlogs of more than 50 steps given up), and ``ratios`` batched / unbatched.
+the overruns (backlogs of more than 50 steps given up), and ``ratios`` budget / unbudgeted.
 
     python bench/sim_catchup.py [--seconds 10] [--rounds 2] [--burners 2]
 """
@@ -137,18 +137,18 @@ def main() -> int:
     burners = [ctx.Process(target=_burn, daemon=True) for _ in range(args.burners)]
     for b in burners:
         b.start()
-    rounds: dict[str, list[dict]] = {"batched": [], "unbatched": []}
+    rounds: dict[str, list[dict]] = {"budget": [], "unbudgeted": []}
     try:
         time.sleep(0.5)
         for _ in range(args.rounds):
-            rounds["batched"].append(_round(node, args.seconds, CATCHUP_BUDGET))
-            rounds["unbatched"].append(_round(node, args.seconds, math.inf))
+            rounds["budget"].append(_round(node, args.seconds, CATCHUP_BUDGET))
+            rounds["unbudgeted"].append(_round(node, args.seconds, math.inf))
     finally:
         for b in burners:
             b.terminate()
         node.world.close()
     phases = {k: {f: round(float(np.median([r[f] for r in v])), 3) for f in v[0]} for k, v in rounds.items()}
-    ratios = {f: round(phases["batched"][f] / phases["unbatched"][f], 3) if phases["unbatched"][f] else None
+    ratios = {f: round(phases["budget"][f] / phases["unbudgeted"][f], 3) if phases["unbudgeted"][f] else None
               for f in ("gap_p99_ms", "gap_max_ms", "publish_hz", "physics_hz")}
     print(json.dumps({"machine": {"cpus": os.cpu_count(), "burners": args.burners,
                                   "loadavg_1min": round(os.getloadavg()[0], 2)},
