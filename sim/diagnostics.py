@@ -8,7 +8,7 @@
      "physics_steps": 12345,
      "overruns": 0, "step_us_p50": 21.0, "step_us_p99": 48.2, "publish_us_p50": 80.1,
      "publish_us_p99": 150.3, "publish_hz": 499.8, "publish_gaps": 0, "publish_gap_ms_max": 2.3,
-     "servo_cp_late": 0, "servo_cp_delay_ms_max": 0.4,
+     "servo_cp_late": 0, "servo_cp_delay_ms_max": 0.4, "cpu_pressure_us": 61234567,
      "contacts": {"cat_0": 0, ...}}
 
 ``received``, ``dropped`` and ``ignored`` count per input topic (:mod:`wary.sim.inbox`; the
@@ -21,18 +21,25 @@ stale-state stop on the machine's load); ``publish_gap_ms_max`` is the largest g
 ``servo_cp_late`` counts, since the start, the ``servo_cp`` commands delivered more than
 ``LATE_COMMAND`` later than the best of their stream (:class:`wary.sim.inbox.DeliveryDelays`: a sending or a
 receiving thread not scheduled, the other half of that evidence); ``servo_cp_delay_ms_max`` is the
-largest such delay in the last second.
+largest such delay in the last second. ``cpu_pressure_us`` is the machine's, not the simulator's:
+Linux's CPU pressure stall information (``some total=`` of ``/proc/pressure/cpu``), the time in us
+since boot during which at least one runnable task waited for a CPU, or null where the kernel does
+not offer it. Between two documents it tells whether the computer had a CPU free for whoever asked,
+the simulator's receiving threads, the controller's and Zenoh's among them, which the simulator's
+own counters cannot see.
 """
 
 from __future__ import annotations
 
 import collections
 import time
+from pathlib import Path
 
 import numpy as np
 from wary.sim.arm import ArmBehaviour
 from wary.sim.inbox import Inbox
 
+CPU_PRESSURE = Path("/proc/pressure/cpu")
 PUBLISH_GAP = 0.025  # s: half the controller's 50 ms staleness budget, twelve joint periods at 500 Hz
 
 
@@ -77,6 +84,16 @@ class Timings:
                 "publish_us_p50": pct(pubs, 50), "publish_us_p99": pct(pubs, 99)}
 
 
+def cpu_pressure_us(path: Path = CPU_PRESSURE) -> int | None:
+    """The machine's cumulative CPU pressure, us: the ``some total=`` of Linux's PSI file ``path``
+    (time since boot during which a runnable task waited for a CPU); None where there is none."""
+    try:
+        first = path.read_text().splitlines()[0]
+        return int(first.rsplit("total=", 1)[1])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def status_document(arm_name: str, arm: ArmBehaviour, inbox: Inbox, timings: Timings, *, sim_time: float,
                     wall_time: float, physics_steps: int, overruns: int, contacts: dict[str, int]) -> dict:
     """The JSON object of ``<arm>/sim/status`` (see the module docstring); times s."""
@@ -102,5 +119,6 @@ def status_document(arm_name: str, arm: ArmBehaviour, inbox: Inbox, timings: Tim
         "publish_gap_ms_max": round(timings.max_gap_ms(time.monotonic()), 2),
         "servo_cp_late": inbox.delays.late,
         "servo_cp_delay_ms_max": round(inbox.delays.max_ms(time.time()), 2),
+        "cpu_pressure_us": cpu_pressure_us(),
         "contacts": contacts,
     }

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -41,6 +42,7 @@ from wary.sim.world import TIME_STEP, World
 __all__ = ["INPUT_TOPICS", "MAX_CATCHUP_STEPS", "SimConfig", "SimNode"]
 
 log = logging.getLogger("wary.sim")
+SWITCH_INTERVAL = 2e-4  # s: the GIL's switch interval while the node runs (Python's default is 5 ms)
 
 
 @dataclass
@@ -262,8 +264,15 @@ class SimNode:
     def run(self) -> None:
         """Serve until :meth:`stop` (or ``duration`` s); returns after the loop ends."""
         self._t_start = time.monotonic()
-        run_loop(self, dt=TIME_STEP, rate=self.cfg.rate, stop=self._stop, t0=self._t_start,
-                 duration=self.cfg.duration)
+        previous_interval = sys.getswitchinterval()
+        # PyBullet keeps the GIL through a physics step, and Python's default 5 ms switch interval
+        # would then hold each servo_cp in the receiving callback for up to 5 ms more
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        try:
+            run_loop(self, dt=TIME_STEP, rate=self.cfg.rate, stop=self._stop, t0=self._t_start,
+                     duration=self.cfg.duration)
+        finally:
+            sys.setswitchinterval(previous_interval)
 
     def close(self) -> None:
         """Undeclare everything, close the session (if this node opened it) and PyBullet."""

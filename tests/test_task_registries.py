@@ -225,7 +225,7 @@ def test_a_plain_scene_has_no_extension_and_the_same_status_document():
                              "ignored", "clamped", "sim_time", "wall_time", "physics_steps", "overruns",
                              "step_us_p50", "step_us_p99", "publish_us_p50", "publish_us_p99", "publish_hz",
                              "publish_gaps", "publish_gap_ms_max", "servo_cp_late", "servo_cp_delay_ms_max",
-                             "contacts"]
+                             "cpu_pressure_us", "contacts"]
     finally:
         node.close()
 

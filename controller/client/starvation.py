@@ -18,6 +18,17 @@ STARVED_GAPS = 1  # measured_cp publish gaps over 25 ms (wary.sim.diagnostics.PU
 STARVED_LATE = 1  # servo_cp delivered over 10 ms late (wary.sim.inbox.LATE_COMMAND), one is enough
 
 
+def pressure_share(before: dict | None, after: dict | None) -> float | None:
+    """The share of the time between two ``sim/status`` documents during which some runnable task
+    of the machine waited for a CPU (their ``cpu_pressure_us``, Linux PSI), or None without it."""
+    if not before or not after or before.get("cpu_pressure_us") is None or after.get("cpu_pressure_us") is None:
+        return None
+    span = after["wall_time"] - before["wall_time"]
+    if span <= 0.0:
+        return None
+    return (after["cpu_pressure_us"] - before["cpu_pressure_us"]) / (1e6 * span)
+
+
 def starvation_evidence(before: dict | None, after: dict | None) -> str | None:
     """A sentence naming the counters that moved between two ``sim/status`` documents, or None when
     neither did (or a document is missing: no evidence is no evidence)."""

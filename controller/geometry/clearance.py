@@ -31,7 +31,7 @@ _ITERATIONS = 24  # bracket 0.618^24 ~ 1e-5 of the segment: bound within ~2 um f
 _EXACT_ITERATIONS = 48  # segment_distance: 0.618^48 ~ 1e-10 of the segment
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def point_distance(kind, dims, half, radius, qx, qy, qz):
     """Unsigned distance (m; 0 inside) from a point q (relative to the centre) to a shape; a lower bound for meshes."""
     if kind == SPHERE:
@@ -52,7 +52,7 @@ def point_distance(kind, dims, half, radius, qx, qy, qz):
     return max(box, np.sqrt(qx * qx + qy * qy + qz * qz) - radius)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _golden_section(kind, dims, half, radius, a, b, iterations):
     """Golden-section search of the convex ``t -> distance(a + t (b - a))`` over [0, 1] for ``iterations``
     steps: (the smallest distance found, m, including both ends; the final bracket's width in t). (0, 0)
@@ -81,7 +81,7 @@ def _golden_section(kind, dims, half, radius, a, b, iterations):
     return min(min(g1, g2), min(ga, gb)), hi - lo
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_lower_bound(kind, dims, half, radius, a, b):
     """A lower bound (m) on the distance from the segment ab (relative to the centre) to a shape."""
     best, bracket = _golden_section(kind, dims, half, radius, a, b, _ITERATIONS)
@@ -90,7 +90,7 @@ def segment_lower_bound(kind, dims, half, radius, a, b):
     return max(best - bracket * length, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_distance(kind, dims, half, radius, a, b):
     """The distance (m; 0 when they meet) from the segment ab (relative to the centre) to a convex primitive.
 
@@ -101,7 +101,7 @@ def segment_distance(kind, dims, half, radius, a, b):
     return _golden_section(kind, dims, half, radius, a, b, _EXACT_ITERATIONS)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def horizon_bounds(P, centres, kinds, dims, half, radius, margins, tip_radius, shaft_radius, use_shaft, out):
     """Lower bounds on clearance for every (part, step, obstacle) of a horizon.
 

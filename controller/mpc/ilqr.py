@@ -30,7 +30,7 @@ from wary.controller.problem.shaft import shaft_term_parts
 STAGE_WORK = 11  # (d, d) slabs of stage_cost's work buffer: 4 of its own, 7 for a shaft term (d = 3)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def action_bounds(p, v, acc, vel, lower, upper, dt, lb, ub):
     """Per-axis interval of accelerations that keeps every hard limit, now and in the future.
 
@@ -48,7 +48,7 @@ def action_bounds(p, v, acc, vel, lower, upper, dt, lb, ub):
     action_bounds_jac(p, v, acc, vel, lower, upper, dt, lb, ub, np.bool_(False), jac, jac)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _wall_bound(x, w, acc, dt):
     """Bound on u = v' from a wall at signed distance, in a frame where the wall is above.
 
@@ -68,7 +68,7 @@ def _wall_bound(x, w, acc, dt):
     return 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def action_bounds_jac(p, v, acc, vel, lower, upper, dt, lb, ub, want, jlb, jub):
     """:func:`action_bounds`, and with ``want`` the derivatives of each binding bound.
 
@@ -141,7 +141,7 @@ def action_bounds_jac(p, v, acc, vel, lower, upper, dt, lb, ub, want, jlb, jub):
             jub[i, 1] = dhi_v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step_state(s, a, dt, out):
     """Exact double-integrator step: ``p' = p + dt v + dt^2 a / 2``, ``v' = v + dt a``."""
     d = a.shape[0]
@@ -150,7 +150,7 @@ def step_state(s, a, dt, out):
         out[d + i] = s[d + i] + dt * a[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, qg, qH, fade,
                parts, lx, lxx, wv, wm):
     """State cost at horizon step ``h``, and the derivatives ``parts`` asks for.
@@ -229,19 +229,19 @@ def stage_cost(s, h, ref_p, ref_v, Q, Qv, kind, weight, prec, margin, anchors, q
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def stage_work(d):
     """Work buffers of :func:`stage_cost` for dimension ``d``: (3, d) and (STAGE_WORK, d, d)."""
     return np.zeros((3, d)), np.zeros((STAGE_WORK, d, d))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _is_pd(M, m, work):
     """True if the leading m x m block of M is positive definite (Cholesky into ``work``)."""
     return cholesky_into(M, m, work, 1e-12)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cholesky_into(M, m, L, rel_tol):
     """Lower Cholesky factor of the leading m x m block of M into L (L may be M itself).
 
@@ -263,7 +263,7 @@ def cholesky_into(M, m, L, rel_tol):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
             ref_p, ref_v, Q, Qv, Ra, kind, weight, prec, margin, anchors, qg, qH, fade,
             X_out, U_out, use_feedback, work_d, work_m):
@@ -300,7 +300,7 @@ def rollout(s0, K, k, Xref, Uref, alpha, dt, acc, vel, lower, upper,
     return J
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def chol_solve_inplace(Hm, m, rhs, ncols):
     """Solve ``Hm[:m,:m] Y = rhs[:m,:ncols]`` in place by Cholesky; False if not positive definite."""
     if not cholesky_into(Hm, m, Hm, 0.0):
@@ -319,7 +319,7 @@ def chol_solve_inplace(Hm, m, rhs, ncols):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def box_qp(Huu, g, lo, hi, x, free, Hf, rhs):
     """Minimise ``x^T Huu x / 2 + g^T x`` on the box [lo, hi] by projected Newton; x is the start.
 
@@ -391,7 +391,7 @@ def box_qp(Huu, g, lo, hi, x, free, Hf, rhs):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def feedback_gains(Quu, Qux, Qextra, free, shift, Kh, kextra, Hf, rhs):
     """Gains of the free controls given the rows of ``Kh`` already set for the active ones.
 
@@ -438,7 +438,7 @@ def feedback_gains(Quu, Qux, Qextra, free, shift, Kh, kextra, Hf, rhs):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def q_blocks(lxx, Vxx, Ra, dt, mu, VA, Qxx, Qux, Quu):
     """Second-order blocks of the stage Q-function for the double integrator.
 
@@ -466,7 +466,7 @@ def q_blocks(lxx, Vxx, Ra, dt, mu, VA, Qxx, Qux, Quu):
         Quu[i, i] += mu
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def at_times(M, dt, out):
     """``out = A^T M`` for M (2d, m): rows r < d copy, rows r >= d get ``dt M[r-d] + M[r]``."""
     n, m = M.shape
@@ -476,7 +476,7 @@ def at_times(M, dt, out):
             out[r, c] = M[r, c] if r < d else dt * M[r - d, c] + M[r, c]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def bt_times(M, dt, out):
     """``out = B^T M`` (d, m) for M (2d, m)."""
     n, m = M.shape
@@ -486,7 +486,7 @@ def bt_times(M, dt, out):
             out[i, c] = 0.5 * dt * dt * M[i, c] + dt * M[d + i, c]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def value_update(Qxx, Qux, Quu, K, Vxx):
     """``Vxx = Qxx + K^T Quu K + K^T Qux + Qux^T K``, symmetrised; K (d, 2d)."""
     d, n = Qux.shape
@@ -504,7 +504,7 @@ def value_update(Qxx, Qux, Quu, K, Vxx):
             Vxx[r, c] = Vxx[c, r]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def value_linear(Qx, Qu, Qux, Quu, K, k, Vx):
     """``Vx = Qx + K^T (Quu k + Qu) + Qux^T k`` column by column; Qx, Vx (2d, m), Qu, k (d, m)."""
     d, n = Qux.shape
@@ -520,7 +520,7 @@ def value_linear(Qx, Qu, Qux, Quu, K, k, Vx):
             Vx[r, c] = acc_r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
                   kind, weight, prec, margin, anchors, qg, qH, fade, mu, K, kff, work, work_m):
     """Riccati recursion with a box QP per stage; fills K (H, d, 2d) and kff (H, d).
@@ -602,7 +602,7 @@ def backward_pass(X, U, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
     return True, dV1, dV2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ilqr_solve(s0, U0, dt, acc, vel, lower, upper, ref_p, ref_v, Q, Qv, Ra,
                kind, weight, prec, margin, anchors, qg, qH, fade, max_iter, tol, X, U, K, kff):
     """Solve the MPC from state ``s0`` (2d,) with warm start ``U0`` (H, d); ``fade`` (H+1,) weights

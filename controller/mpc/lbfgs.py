@@ -24,7 +24,7 @@ from wary.controller.problem.reward import PARTS_GRADIENT
 from wary.controller.problem.weights import Weights
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def penalised_cost_grad(Uflat, s0, dt, vel, lower, upper, rho, ref_p, ref_v, Q, Qv, Ra,
                         kind, weight, prec, margin, anchors, qg, qH, fade):
     """Open-loop cost of ``U`` plus ``rho`` times squared limit violations, and its exact gradient."""

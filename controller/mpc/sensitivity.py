@@ -35,7 +35,7 @@ from wary.controller.problem.reward import (
 from wary.controller.problem.shaft import shaft_point
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _q_curvature(x, an, g, i, j):
     """``sum_k g_k d2 q_k / dx_i dx_j`` for the shaft point ``q = (a . x) x / (x . x)`` nearest ``a`` (inside
     the shaft, 0 < t* < 1); ``g`` (3,) the term's gradient in ``q``."""
@@ -53,7 +53,7 @@ def _q_curvature(x, an, g, i, j):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, fade, dQ, dW, dP, lxx, lxt):
     """Exact state Hessian lxx (2d, 2d) and parameter derivative of the gradient lxt (2d, P) at step h.
 
@@ -127,7 +127,7 @@ def stage_exact(s, h, ref_p, Q, Qv, kind, weight, prec, margin, anchors, fade, d
                 lxt[i, p] += a * gt[i, p]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def plan_sensitivity(X, U, dt, acc, vel, lower, upper, ref_p, Q, Qv, Ra, kind, weight, prec,
                      margin, anchors, fade, dQ, dW, dP, K0, k0):
     """Fill ``K0`` (d, 2d) = du_0/ds_0 and ``k0`` (d, P) = du_0/dtheta for the plan X (H+1, 2d), U (H, d).

@@ -37,7 +37,7 @@ SHAFT_FLAG = 8
 KIND_MASK = 7
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def obstacle_term(kind, weight, P, margin, f, qg, qH, g_out, H_out):
     """Value of one obstacle term at feature ``f`` (d,); adds gradient and PSD Hessian into outputs.
 
@@ -51,7 +51,7 @@ def obstacle_term(kind, weight, P, margin, f, qg, qH, g_out, H_out):
     return obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, False)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _row_dot(P, i, f):
     """``(P f)_i``, summed over j in order."""
     acc = 0.0
@@ -60,7 +60,7 @@ def _row_dot(P, i, f):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def obstacle_term_h(kind, weight, P, margin, f, qg, qH, g_out, H_out, exact):
     """:func:`obstacle_term` with a choice of Hessian: ``exact`` gives the true (possibly
     indefinite) second derivative, used for implicit differentiation at a converged plan.
@@ -136,7 +136,7 @@ PARTS_GRADIENT = 1
 PARTS_HESSIANS = 2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g_out, He_out, Hp_out, pf):
     """Value of obstacle ``o``'s term at horizon step ``h`` and feature ``f`` (d,); with ``parts`` >=
     PARTS_GRADIENT adds its gradient into ``g_out`` (d,), with PARTS_HESSIANS also its exact Hessian
@@ -215,7 +215,7 @@ def obstacle_term_parts(kind, weight, prec, margin, qg, qH, o, h, f, parts, g_ou
     return val
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def gaussian_grad_param_derivative(weight, P, f, dw, dP, out):
     """Derivative of the Gaussian term's gradient (d,) with respect to each parameter.
 
@@ -244,7 +244,7 @@ def gaussian_grad_param_derivative(weight, P, f, dw, dP, out):
             out[i, j] += -2.0 * e * (dw[j] * Pf[i] + weight * (dPf[i] - fdPf * Pf[i]))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _evaluate(kind, weight, P, margin, F):
     n, d = F.shape
     c = np.zeros(n)

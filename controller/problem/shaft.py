@@ -45,7 +45,7 @@ from wary.controller.problem.reward import (
 )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def shaft_point(x, a, q, J):
     """The point ``q`` (3,) of the segment from the origin to ``x`` (3,) nearest ``a`` (3,), its Jacobian
     ``J = dq/dx`` (3, 3) written in place; returns ``t*`` in [0, 1]."""
@@ -71,7 +71,7 @@ def shaft_point(x, a, q, J):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shaft_term_parts(kind, weight, prec, margin, qg, qH, o, h, x, anchor, parts, g_out, He_out, Hp_out, work):
     """Obstacle ``o``'s term at step ``h`` on the shaft's point nearest ``anchor`` (3,), tip at ``x`` (3,).
 

@@ -70,7 +70,9 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
     """Run the demo; returns the figures (also written as JSON beside the PNG). Raises :class:`DemoError`."""
     from wary.controller.base.atomic import atomic_write_text
     from wary.controller.client.controller import ControllerClient, wait_until
+    from wary.controller.client.priority import yield_to_children
     from wary.controller.client.processes import WaryProcess, came_up, free_tcp_port, loopback
+    from wary.controller.client.starvation import pressure_share
     from wary.controller.formats.plane import to_base, to_plane
     from wary.controller.formats.scene import load_scene
     from wary.controller.learning.cache import cached_model
@@ -111,6 +113,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
         sim.start()
         ctl.start()
         client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
+        yield_to_children()  # this process only watches: its Zenoh threads must not take the arm's CPU
         say("starting the simulator and the controller ...")
         say(view_hint([loopback(sim_port), loopback(ctl_port)], model=str(model_dir)))
         # as long as each lives (processes.START_TIMEOUT): a first start after an install compiles kernels
@@ -174,6 +177,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
         "clamped": status["counts"]["clamped"],
         "contacts": contacts,
         "dropped": status["dropped"],
+        "cpu_pressure": pressure_share(sim_before, sim_status),  # share of the motion a task waited for a CPU
         "executed_path_m": np.round(path, 7).tolist(),  # measured_cp in task coordinates, as received
     }
     out = Path(opts.output)
@@ -196,12 +200,14 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
 
 def _load_note(before: dict, after: dict) -> str:
     """What the simulator said about its CPU while the arm moved, for a stop's message."""
-    from wary.controller.client.starvation import starvation_evidence
+    from wary.controller.client.starvation import pressure_share, starvation_evidence
 
     evidence = starvation_evidence(before, after)
+    share = pressure_share(before, after)
+    pressure = "" if share is None else f"; a task of this computer waited for a CPU {100 * share:.0f} % of the time"
     if evidence is None:
-        return "\n(the simulator reports it kept its schedule meanwhile)"
-    return (f"\n{STARVED_NOTE}: {evidence}; on a computer this loaded the simulated arm falls behind "
+        return f"\n(the simulator reports it kept its schedule meanwhile{pressure})"
+    return (f"\n{STARVED_NOTE}: {evidence}{pressure}; on a computer this loaded the simulated arm falls behind "
             "its commands (close other work, or run it again)")
 
 

@@ -68,6 +68,8 @@ def test_wary_demo_reaches_the_goal_keeping_each_class_distance_without_collisio
     assert out.is_file() and out.stat().st_size > 10_000
     fig = json.loads(out.with_suffix(".json").read_text())
     assert fig["goal_error_m"] < 0.002
+    # the machine's CPU pressure over the motion (Linux PSI, from sim/status), where the kernel has it
+    assert fig["cpu_pressure"] is None or 0.0 <= fig["cpu_pressure"] <= 1.05  # a share of the wall time
     scene = load_scene(SCENES / "cat_chair.yaml")
     assert set(fig["classes"]) == {"cat", "chair"}
     for label, c in fig["classes"].items():
