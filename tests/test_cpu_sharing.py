@@ -1,5 +1,5 @@
 """How the simulator, the controller and an observer share a small machine's CPU: the simulator's
-GIL switch interval, the machine's CPU pressure in ``sim/status``, and the observer's niceness."""
+GIL switch interval, the machine's CPU pressure in ``sim/status``, and a watcher's niceness."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import threading
 
 import pytest
 import wary.sim.node as sim_node
-from wary.controller.client.priority import OBSERVER_NICE, yield_to_children
+from wary.controller.client.priority import WATCHER_NICE, lower_priority
 from wary.controller.client.starvation import pressure_share
 from wary.controller.formats.scene import Scene
 from wary.sim.diagnostics import cpu_pressure_us
@@ -65,7 +65,7 @@ def test_the_pressure_share_is_the_stall_time_over_the_wall_time_between_two_doc
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="per-thread niceness is Linux's")
-def test_an_observer_lowers_every_thread_it_has_and_those_they_start_inherit_it():
+def test_a_watcher_lowers_every_thread_it_has_and_those_they_start_inherit_it():
     ready, release = threading.Event(), threading.Event()
     tids = {}
 
@@ -81,17 +81,20 @@ def test_an_observer_lowers_every_thread_it_has_and_those_they_start_inherit_it(
         ready.wait(10)
         return t
 
-    # in a child process: niceness cannot be raised again, and pytest's own threads must keep theirs
+    # in a forked child: niceness cannot be raised again, and pytest's own threads must keep theirs
     read, write = os.pipe()
     pid = os.fork()
     if pid == 0:
         try:
             first = spawn("before")
-            lowered = yield_to_children()
+            start = os.getpriority(os.PRIO_PROCESS, 0)
+            lowered = lower_priority()
             later = spawn("after")
-            nice = [os.getpriority(os.PRIO_PROCESS, tids[n]) for n in ("before", "after")]
-            again = yield_to_children()
-            os.write(write, repr((lowered, nice, os.getpriority(os.PRIO_PROCESS, 0), again)).encode())
+            nice = [os.getpriority(os.PRIO_PROCESS, tids[n]) - start for n in ("before", "after")]
+            own = os.getpriority(os.PRIO_PROCESS, 0) - start
+            lower_priority(19)
+            floor = os.getpriority(os.PRIO_PROCESS, 0)
+            os.write(write, repr((lowered, nice, own, floor, lower_priority())).encode())
             release.set()
             first.join()
             later.join()
@@ -99,8 +102,8 @@ def test_an_observer_lowers_every_thread_it_has_and_those_they_start_inherit_it(
             os._exit(0)
     os.close(write)
     with os.fdopen(read) as f:
-        lowered, nice, own, again = eval(f.read())
+        lowered, nice, own, floor, again = eval(f.read())
     os.waitpid(pid, 0)
     assert lowered >= 2  # the calling thread and the one already running
-    assert nice == [OBSERVER_NICE, OBSERVER_NICE] and own == OBSERVER_NICE
-    assert again == 0  # nothing is lowered twice
+    assert nice == [WATCHER_NICE, WATCHER_NICE] and own == WATCHER_NICE
+    assert floor == 19 and again == 0  # 19 is the floor: nothing further to lower

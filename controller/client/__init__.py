@@ -6,7 +6,7 @@
   obstacles into a demonstration (``wary record``);
 * :mod:`.processes`  ``wary <command>`` as a child process group, always cleaned up;
 * :mod:`.starvation` what the simulator's ``sim/status`` says about its having been starved of CPU;
-* :mod:`.priority`   an observer (``wary demo``) lowering its threads below the processes it watches.
+* :mod:`.priority`   a watcher (``wary demo``, ``wary view``) lowering its threads below what it watches.
 
 Speaks only the wire contract; imports :mod:`wary.controller.wire`, the data formats (the recorder
 writes demonstrations) and the base layer.

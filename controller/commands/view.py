@@ -41,19 +41,6 @@ def add_parser(sub) -> None:
     options.add_network_options(p)
 
 
-def lower_priority(by: int) -> None:
-    """Lower every thread of this process by ``by`` nice levels (a new thread inherits its creator's;
-    the ones that modules started at import time are lowered here too)."""
-    import os
-
-    for tid in os.listdir("/proc/self/task") if os.path.isdir("/proc/self/task") else [0]:
-        try:
-            tid = int(tid)
-            os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + by))
-        except (OSError, ValueError):
-            pass
-
-
 def run(args: argparse.Namespace) -> int:
     import json
     import logging
@@ -63,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
         from wary.controller.base.errors import InputError
 
         raise InputError(f"expected 0 to 19, got {args.nice}", field="--nice")
+    from wary.controller.client.priority import lower_priority
+
     lower_priority(args.nice)  # before the imports and the threads that come with them
 
     from wary.controller.base.errors import InputError

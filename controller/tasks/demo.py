@@ -70,7 +70,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
     """Run the demo; returns the figures (also written as JSON beside the PNG). Raises :class:`DemoError`."""
     from wary.controller.base.atomic import atomic_write_text
     from wary.controller.client.controller import ControllerClient, wait_until
-    from wary.controller.client.priority import yield_to_children
+    from wary.controller.client.priority import lower_priority
     from wary.controller.client.processes import WaryProcess, came_up, free_tcp_port, loopback
     from wary.controller.client.starvation import pressure_share
     from wary.controller.formats.plane import to_base, to_plane
@@ -113,7 +113,7 @@ def run_demo(opts: DemoOptions, say=print) -> dict:
         sim.start()
         ctl.start()
         client = ControllerClient([loopback(sim_port), loopback(ctl_port)])
-        yield_to_children()  # this process only watches: its Zenoh threads must not take the arm's CPU
+        lower_priority()  # this process only watches: its Zenoh threads must not take the arm's CPU
         say("starting the simulator and the controller ...")
         say(view_hint([loopback(sim_port), loopback(ctl_port)], model=str(model_dir)))
         # as long as each lives (processes.START_TIMEOUT): a first start after an install compiles kernels
