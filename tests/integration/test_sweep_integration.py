@@ -81,6 +81,9 @@ def test_two_harder_trials_through_the_whole_stack(tmp_path, cache_dir):
     s = doc["summary"]
     assert doc["placement"] == "spread" and s["trials"] == 2 and [t["index"] for t in doc["trials"]] == [7, 88]
     assert [len(t["crumbs_in_pan"]) for t in doc["trials"]] == [2, 2]  # harder: several crumbs
+    # the controller saw the scene through the orchestrator's relay on sweep/obstacles (10 Hz while sweeping)
+    assert doc["focus"] is True and doc["obstacles_relayed"] > 10 * sum(t["time_s"] for t in doc["trials"]) / 2
+    assert doc["obstacles_narrowed"] > 0  # two crumbs a trial: a stroke's relay left the other one out
     assert s["trials_touching_vase"] == 0 and s["vase_contact_steps"] == 0, _brief(doc["trials"])
     lost = [t for t in doc["trials"] if not all(t["crumbs_in_pan"].values())]
     if lost and all(t.get("starved") for t in lost):  # the simulated arm fell behind: the machine's, not the sweep's

@@ -58,6 +58,9 @@ def add_parser(sub) -> None:
                    help="which trial --plot draws (default 0, or the first of --only)")
     p.add_argument("--only", type=int, nargs="+", metavar="K",
                    help="run only these of the --trials drawn (e.g. to replay trial 32: --trials 33 --only 32)")
+    p.add_argument("--no-focus", action="store_true",
+                   help="let each stroke's controller see every crumb, not only the one the stroke is for "
+                        "(the relay on sweep/obstacles passes everything)")
     p.add_argument("--placement", choices=PLACEMENT_RULES, default=PLACEMENT_RULES[0],
                    help="spread: 1-3 crumbs and the vase anywhere over the demonstrated region, the vase off the "
                         "crumbs' lines to the pan (default); demonstrated: one crumb and the vase near "
@@ -107,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
                         model=None if args.model is None else Path(args.model),
                         plot=None if args.plot is None else Path(args.plot), plot_trial=plot_trial,
                         skill=args.skill or DEFAULT_SKILL, stale_after=args.stale_after,
-                        only=None if args.only is None else tuple(args.only))
+                        only=None if args.only is None else tuple(args.only), focus=not args.no_focus)
     if args.demos:
         opts.demos = Path(args.demos)
     if args.scene:

@@ -14,7 +14,9 @@
    (:mod:`.passes`): lower the brush onto the table behind the crumb nearest the pan still out of
    it, send the dust pan goal on ``controller/goal`` (or a via point beside a vase that stands on the
    crumb's line to the pan, :func:`.passes.next_pass`) and wait for the controller to finish
-   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end); lift the
+   (``holding``, or ``stopped`` after settling; a protective stop is a pause, not an end). Meanwhile
+   the stroke's controller sees only that crumb of the crumbs (and every other object): this process
+   relays ``scene/obstacles`` to it on ``sweep/obstacles`` without the others (``focus``). Then lift the
    brush, look at the objects (a crumb the brush still pressed against the pan's floor or a wall
    counts once it is let go), and the next crumb, until every crumb is in the pan, no crumb left
    has a way clear of the vase, or ``EXTRA_PASSES`` passes beyond one per crumb and one per via
@@ -55,6 +57,7 @@ from wary.controller.tasks.sweep.trials import (
     summarise,
     thin_path,
 )
+from wary.controller.tasks.sweep.wire import FOCUS_KEY
 
 LIFT = 0.05  # m above the plane while the objects are placed and between passes
 TRANSIT_STEP = 0.03  # m: moves above the table go in move_cp steps this long (see _transit)
@@ -85,7 +88,9 @@ class SweepOptions:
     ``skill``: the nominal skill learned (``dmp``, ``dsgmr``; not used with ``model``).
     ``plot``: a PNG of trial ``plot_trial`` (None: no figure). ``jobs``: simulator + controller pairs
     running trials at once (:mod:`.pool`; each pair on its own loopback ports). ``only``: run just these
-    trials of the ``trials`` drawn (ascending; None: all), to replay a placement.
+    trials of the ``trials`` drawn (ascending; None: all), to replay a placement. ``focus``: each
+    stroke's controller sees, of the crumbs, only the one the stroke is for (the orchestrator relays
+    ``scene/obstacles`` on ``sweep/obstacles``, :mod:`.wire`); False: every crumb, as before.
     """
 
     demos: Path = field(default_factory=lambda: examples_root() / "demos")
@@ -105,6 +110,7 @@ class SweepOptions:
     skill: str = DEFAULT_SKILL
     stale_after: float | None = None
     only: tuple[int, ...] | None = None
+    focus: bool = True
 
 
 def _fail(msg: str, *procs) -> SweepError:
@@ -189,6 +195,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
     jobs = max(1, min(opts.jobs, len(runs)))
     figure_data: dict = {}
     logs: dict[int, str] = {}
+    relayed: dict[int, tuple[int, int]] = {}  # each pair's scene/obstacles relayed to its controller, narrowed
     t_trials = [0.0]
     ports = [(free_tcp_port(), free_tcp_port()) for _ in range(jobs)]  # in one thread: never the same twice
 
@@ -202,14 +209,15 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
         stale_after = opts.stale_after if opts.stale_after is not None else (GUI_STALE_AFTER if opts.gui else None)
         stale = [] if stale_after is None else ["--stale-after", str(stale_after)]
         ctl = WaryProcess("run", "--model", str(model_dir), "--plane-origin", *po, "--listen", loopback(ctl_port),
-                          "--connect", loopback(sim_port), *stale, name=f"run{j}" if jobs > 1 else "run")
+                          "--connect", loopback(sim_port), *stale, "--obstacles-key", FOCUS_KEY,
+                          name=f"run{j}" if jobs > 1 else "run")
         client = None
         with lock:
             started.extend((sim, ctl))
         try:
             sim.start()
             ctl.start()
-            client = SweepClient([loopback(sim_port), loopback(ctl_port)])
+            client = SweepClient([loopback(sim_port), loopback(ctl_port)], focus_class=CRUMB)
             stack = _Stack(sim, ctl, client, workspace, avoid, max_heading, setup.brush.v_angle)
             _wait_up(stack, opts.timeout)
             if not client.enable_and_home(opts.timeout):
@@ -229,6 +237,7 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
             yield one
         finally:
             if client is not None:
+                relayed[j] = (client.relayed, client.narrowed)
                 client.close()
             logs[j] = ctl.cleanup()
             sim.cleanup()
@@ -259,6 +268,8 @@ def run_sweep(opts: SweepOptions, say: Callable[[str], None] = print,
     doc = {"summary": summary, "trials": [r.as_dict() for r in results], "model": str(model_dir),
            "scene": str(opts.scene), "seed": opts.seed, "placement": opts.placement, "jitter_m": opts.jitter,
            "jobs": jobs, "only": runs if opts.only is not None else None,
+           "focus": opts.focus, "obstacles_relayed": sum(r for r, _ in relayed.values()),
+           "obstacles_narrowed": sum(n for _, n in relayed.values()),
            "skill": _skill_kind(model_dir)}
     if opts.plot is not None and "data" in figure_data:
         from wary.controller.tasks.sweep.figure import plot_trial
@@ -369,6 +380,8 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
             stuck = f"no way clear of the vase to {', '.join(sorted(left))}"
             break
         s3, to3 = to_base(start, origin)[0], to_base(to, origin)[0]
+        if opts.focus:
+            c.focus(target)  # from the next scene/obstacles (10 Hz) on; the moves to the start take longer
         if target is not None and not np.allclose(to3, goal3):
             # a via point: the crumb's pass to the pan comes after it (one more pass, at most one per crumb)
             budget = min(budget + 1, 2 * len(active) + EXTRA_PASSES)
@@ -409,6 +422,7 @@ def _trial(stack: _Stack, k: int, placements: list[ObjectPlacement], origin, sta
         # on its bristles' edge, is not lying in the pan (its bottom is above the floor) until it is let go
         _lift(stack, k, opts, start3[2])
         time.sleep(0.3)
+    c.focus(None)
     path3 = c.stop_recording()
     _alive(stack)
     report = c.fresh_objects()

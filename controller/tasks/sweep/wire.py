@@ -24,6 +24,14 @@ Positions m in ``PSM1_base``, speed m/s; ``in_pan``: the object's centre is over
 and its bottom within ``IN_PAN_HEIGHT`` of it. ``touches`` counts, since the last placement, the
 1 ms physics steps in which the object touched each other thing: ``arm`` (the PSM's links),
 ``brush``, ``pan``, ``wall`` or another obstacle's id; the table it stands on is not counted.
+
+``sweep/obstacles`` (the orchestrator relays ``scene/obstacles``; ``wary sweep``'s controllers listen
+here, ``wary run --obstacles-key sweep/obstacles``): each ``scene/obstacles`` message, its header
+and stamp kept, without the crumbs the current stroke is not for (:data:`FOCUS_KEY`). Every object
+of another class, the vase among them, passes unchanged, and so does everything while no stroke is
+under way. A crumb's learned reward draws the brush towards it, whichever crumb a stroke is for:
+a stroke that passes 20-32 mm beside another crumb was drawn onto it and lost it about one time in
+three (the README's sweeping section).
 """
 
 from __future__ import annotations
@@ -38,6 +46,8 @@ from wary.sim.layout import TABLE_SIZE
 
 #: The loose objects' poses, touches and whether they are in the dust pan (the simulator publishes).
 SIM_OBJECTS = "sim/objects"
+#: ``scene/obstacles`` as the controller of a stroke sees it (the orchestrator relays).
+FOCUS_KEY = "sweep/obstacles"
 #: The request that places loose objects (the simulator subscribes).
 SIM_PLACE_OBJECTS = "sim/place_objects"
 
@@ -96,3 +106,12 @@ def parse_placement(text: str, ids: Mapping[str, int], loose: set[int]) -> tuple
             raise PlacementError(f"objects.{oid}.position: {xy.tolist()} is off the table (|x|, |y| <= {half} m)")
         out.append(Placement(ids[oid], xy, yaw))
     return seq, out
+
+
+def focused(detections: tuple, focus_class: str, focus: str | None) -> tuple:
+    """``detections`` (wary.controller.wire.codec.Detection) without the objects of ``focus_class``
+    other than the one whose id is ``focus`` (None: all of them kept)."""
+    if focus is None:
+        return tuple(detections)
+    return tuple(d for d in detections if d.class_id != focus_class or d.id == focus)
+
