@@ -33,6 +33,8 @@ class SweepClient(ControllerClient):
         self.objects: dict | None = None
         self.tracks: list[tuple[float, dict[str, np.ndarray]]] = []  # (arrival, id -> position), while recording
         k = keys.key
+        if focus_class is not None:  # before the subscriber that relays to it
+            self._pubs[FOCUS_KEY] = self.session.declare_publisher(k(None, FOCUS_KEY))
         self._subs += [
             self.session.declare_subscriber(k(arm, SIM_OBJECTS), self._on_objects),
             self.session.declare_subscriber(k(None, keys.SCENE_OBSTACLES), self._on_detections),
@@ -41,13 +43,12 @@ class SweepClient(ControllerClient):
 
         self._pubs[SIM_PLACE_OBJECTS] = self.session.declare_publisher(
             k(arm, SIM_PLACE_OBJECTS), congestion_control=zenoh.CongestionControl.BLOCK)
-        if focus_class is not None:
-            self._pubs[FOCUS_KEY] = self.session.declare_publisher(k(None, FOCUS_KEY))
 
     def focus(self, oid: str | None) -> None:
         """Relay, from the next ``scene/obstacles`` on, only object ``oid`` of :attr:`focus_class` (None: all)."""
         with self._lock:
             self._focus = oid
+
     def _on_objects(self, sample) -> None:
         try:
             doc = json.loads(codec.decode_string(sample.payload.to_bytes()))
