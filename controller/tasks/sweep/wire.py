@@ -28,10 +28,10 @@ and its bottom within ``IN_PAN_HEIGHT`` of it. ``touches`` counts, since the las
 ``sweep/obstacles`` (the orchestrator relays ``scene/obstacles``; ``wary sweep``'s controllers listen
 here, ``wary run --obstacles-key sweep/obstacles``): each ``scene/obstacles`` message, its header
 and stamp kept, without the crumbs the current stroke is not for (:data:`FOCUS_KEY`). Every object
-of another class, the vase among them, passes unchanged, and so does everything while no stroke is
-under way. A crumb's learned reward draws the brush towards it, whichever crumb a stroke is for:
-a stroke that passes 20-32 mm beside another crumb was drawn onto it and lost it about one time in
-three (the README's sweeping section).
+of another class, the vase among them, passes unchanged; a stroke's focus holds until the next
+stroke's is set, and everything passes between trials. A crumb's learned reward draws the brush
+towards it, whichever crumb a stroke is for: a stroke that passes 20-32 mm beside another crumb
+was drawn onto it and lost it about one time in three (the README's sweeping section).
 """
 
 from __future__ import annotations
